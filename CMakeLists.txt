@@ -1,0 +1,94 @@
+cmake_minimum_required(VERSION 3.25)
+project(pcl_pbmh VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Point-Based Manifold Harmonics for the Point Cloud Library")
+
+# Conventions (so adding a unit never needs an edit here):
+#   src/*.cpp            -> compiled into the library target pcl_pbmh
+#   tools/pcl_pbmh_*.cpp -> one executable per file, same name
+#   test/test_*.cpp      -> one GoogleTest executable per file, registered with ctest
+#   bench/bench_*.cpp    -> one benchmark executable per file (never run by ctest)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+option(PCL_PBMH_BUILD_TESTS "Build the test suite" ON)
+option(PCL_PBMH_BUILD_TOOLS "Build the command-line tools" ON)
+option(PCL_PBMH_BUILD_BENCHMARKS "Build the benchmark programs" ON)
+option(PCL_PBMH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+# No -march here on purpose: Eigen code compiled with other SIMD flags than PCL's own build
+# breaks alignment assumptions across the library boundary (see docs/GUIDE notes).
+if(PCL_PBMH_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(PCL 1.13 REQUIRED COMPONENTS common io search kdtree features)
+find_package(PCL 1.13 QUIET COMPONENTS visualization)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Spectra 1.0 REQUIRED CONFIG)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(Boost REQUIRED)
+
+# CHOLMOD (SuiteSparse, Debian libsuitesparse-dev): supernodal sparse Cholesky for the
+# shift-invert eigen solver; measured much faster than Eigen's simplicial LDLT (docs/BENCHMARKS.md).
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+find_library(SUITESPARSE_CONFIG_LIBRARY suitesparseconfig REQUIRED)
+
+set(PCL_PBMH_PCL_LIBS pcl_common pcl_io pcl_search pcl_kdtree pcl_features)
+
+file(GLOB PCL_PBMH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(pcl_pbmh ${PCL_PBMH_SOURCES})
+add_library(pcl_pbmh::pcl_pbmh ALIAS pcl_pbmh)
+target_include_directories(pcl_pbmh PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_include_directories(pcl_pbmh SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
+target_include_directories(pcl_pbmh SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
+target_compile_definitions(pcl_pbmh PUBLIC ${PCL_DEFINITIONS})
+target_link_libraries(pcl_pbmh
+  PUBLIC ${PCL_PBMH_PCL_LIBS} Eigen3::Eigen Spectra::Spectra OpenMP::OpenMP_CXX
+  PRIVATE ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY})
+target_compile_options(pcl_pbmh PRIVATE -Wall -Wextra)
+set_target_properties(pcl_pbmh PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+
+include(GNUInstallDirs)
+
+if(PCL_PBMH_BUILD_TOOLS)
+  file(GLOB PCL_PBMH_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/pcl_pbmh_*.cpp)
+  foreach(tool_source ${PCL_PBMH_TOOL_SOURCES})
+    get_filename_component(tool_name ${tool_source} NAME_WE)
+    if(tool_name STREQUAL "pcl_pbmh_render" AND NOT PCL_VISUALIZATION_FOUND)
+      message(WARNING "PCL visualization not found: ${tool_name} is not built")
+      continue()
+    endif()
+    add_executable(${tool_name} ${tool_source})
+    target_link_libraries(${tool_name} PRIVATE pcl_pbmh)
+    if(tool_name STREQUAL "pcl_pbmh_render")
+      target_link_libraries(${tool_name} PRIVATE pcl_visualization)
+    endif()
+    target_compile_options(${tool_name} PRIVATE -Wall -Wextra)
+    install(TARGETS ${tool_name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  endforeach()
+endif()
+
+if(PCL_PBMH_BUILD_BENCHMARKS)
+  file(GLOB PCL_PBMH_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_*.cpp)
+  foreach(bench_source ${PCL_PBMH_BENCH_SOURCES})
+    get_filename_component(bench_name ${bench_source} NAME_WE)
+    add_executable(${bench_name} ${bench_source})
+    target_link_libraries(${bench_name} PRIVATE pcl_pbmh)
+    target_compile_options(${bench_name} PRIVATE -Wall -Wextra)
+  endforeach()
+endif()
+
+if(PCL_PBMH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()
