@@ -1,0 +1,75 @@
+/*
+ * pcl_pbmh: Point-Based Manifold Harmonics for PCL.
+ * Registered point types written by the pcl_pbmh features and tools.
+ */
+#pragma once
+
+#include <pcl/point_types.h>
+#include <pcl/register_point_struct.h>
+
+#include <cstdint>
+
+namespace pcl_pbmh {
+
+/** \brief Why a point's tangent-plane Voronoi cell is, or is not, an exact certified cell.
+ *
+ * Stored as an int32 in the PCD field `status`, so the numeric values are part of the file format:
+ * never renumber them.
+ */
+enum class CellStatus : std::int32_t {
+  kValid = 0,        ///< closed cell, certified: no point farther away could cut it
+  kOpen = 1,         ///< unbounded cell: the point lies on the hull of its projected neighbours (boundary)
+  kSlim = 2,         ///< closed but degenerate cell (needle-like, e.g. collinear neighbours)
+  kUncertified = 3,  ///< closed cell, but the neighbourhood limit was reached before certification
+  kIsolated = 4,     ///< no usable neighbour at all (single point, or all others coincide with it)
+  kNonFinite = 5,    ///< the point itself (or its normal) is NaN / Inf: outputs are NaN
+};
+
+/** \brief Number of CellStatus values (for status histograms). */
+constexpr int kCellStatusCount = 6;
+
+/** \brief Human-readable name of a cell status ("valid", "open", ...). */
+inline const char*
+cellStatusName(CellStatus s)
+{
+  switch (s) {
+  case CellStatus::kValid: return "valid";
+  case CellStatus::kOpen: return "open";
+  case CellStatus::kSlim: return "slim";
+  case CellStatus::kUncertified: return "uncertified";
+  case CellStatus::kIsolated: return "isolated";
+  case CellStatus::kNonFinite: return "non_finite";
+  }
+  return "unknown";
+}
+
+/** \brief Output of VoronoiAreaEstimation: the mass of a point in the PB-MHB operator.
+ *
+ * PCD fields:
+ *  - `area` (F8): area of the point's Voronoi cell in its estimated tangent plane, in squared
+ *    input length units. For an invalid cell it is the value assigned by the InvalidCellPolicy.
+ *    Points that coincide (duplicates) share one cell: each gets cell_area / multiplicity.
+ *  - `sampling_radius` (F8): distance from the point to the farthest vertex of its cell (the paper's
+ *    local epsilon), in input length units. NaN when the cell is open.
+ *  - `status` (I4): a CellStatus value.
+ *  - `multiplicity` (I4): number of input points that coincide with this one (1 = no duplicate).
+ * Areas are double precision because exact lattices are checked to 1e-9 relative.
+ */
+struct EIGEN_ALIGN16 PointVoronoiArea
+{
+  double area;
+  double sampling_radius;
+  std::int32_t status;
+  std::int32_t multiplicity;
+  PCL_MAKE_ALIGNED_OPERATOR_NEW
+};
+
+} // namespace pcl_pbmh
+
+// clang-format off
+POINT_CLOUD_REGISTER_POINT_STRUCT(pcl_pbmh::PointVoronoiArea,
+                                  (double, area, area)
+                                  (double, sampling_radius, sampling_radius)
+                                  (std::int32_t, status, status)
+                                  (std::int32_t, multiplicity, multiplicity))
+// clang-format on
