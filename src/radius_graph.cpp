@@ -1,0 +1,224 @@
+/*
+ * pcl_pbmh: exact epsilon-ball graph on a uniform grid.
+ */
+#include <pcl_pbmh/radius_graph.h>
+
+#include <omp.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <tuple>
+#include <vector>
+
+namespace pcl_pbmh {
+
+namespace {
+
+/// A finite point in grid order: integer cell coordinates, then the point index (tie-break, so the
+/// order is total and the result deterministic).
+struct GridEntry
+{
+  std::int64_t cx, cy, cz;
+  int index;
+};
+
+inline bool
+cellLess(const GridEntry& a, std::int64_t cx, std::int64_t cy, std::int64_t cz)
+{
+  return std::tie(a.cx, a.cy, a.cz) < std::tie(cx, cy, cz);
+}
+
+/// Per-axis mapping from a coordinate to an integer cell coordinate.
+///
+/// Why not simply floor((x - min) / radius) cast to int64: for huge extents (or a tiny radius) that
+/// quotient overflows int64 and loses the "neighbours are at most one cell apart" property through
+/// rounding. The cell side is therefore max(radius * (1 + 2^-16), extent / 2^31): a cell is never
+/// smaller than the ball radius, cell coordinates stay below ~2^31 (no overflow, and the absolute
+/// rounding error of the quotient is below ~2^-21 cell), and the 2^-16 margin absorbs that rounding
+/// error and the rounding of the squared distance itself. Since the map is monotone in x, two points
+/// whose computed squared distance is <= radius^2 always lie in the same or adjacent cells. A larger
+/// cell only costs speed, never exactness: membership is decided by the distance test alone.
+struct AxisMap
+{
+  double origin = 0.0;
+  double inv_cell = 0.0;
+  bool split = false; ///< extent overflows double: use x/c - origin/c instead of (x - origin)/c
+
+  std::int64_t
+  cell(double x) const
+  {
+    double q = split ? (x * inv_cell - origin * inv_cell) : (x - origin) * inv_cell;
+    // q >= 0 up to rounding; clamp keeps the cast defined whatever happens.
+    if (!(q > 0.0))
+      q = 0.0;
+    if (q > 4294967296.0) // 2^32, above any value reachable by construction
+      q = 4294967296.0;
+    return static_cast<std::int64_t>(std::floor(q));
+  }
+};
+
+AxisMap
+makeAxisMap(double lo, double hi, double radius)
+{
+  AxisMap m;
+  m.origin = lo;
+  const double extent = hi - lo;
+  m.split = !std::isfinite(extent);
+  // hi/2^31 - lo/2^31 cannot overflow, unlike (hi - lo).
+  const double extent_cells = hi * 0x1p-31 - lo * 0x1p-31;
+  const double cell = std::max(radius * (1.0 + 0x1p-16), extent_cells);
+  m.inv_cell = 1.0 / cell;
+  return m;
+}
+
+} // namespace
+
+RadiusGraph
+buildRadiusGraph(const Eigen::Matrix3Xd& points, double radius, unsigned int num_threads)
+{
+  // radius^2 must be finite too: with r^2 = inf the test d2 <= r^2 would accept overflowed
+  // distances (inf), i.e. every pair, which is not what a caller of a finite radius means.
+  if (!(radius > 0.0) || !std::isfinite(radius * radius))
+    throw std::invalid_argument("pcl_pbmh::buildRadiusGraph: radius must be a positive finite number "
+                                "(with a finite square), got " + std::to_string(radius));
+  if (points.cols() >= static_cast<Eigen::Index>(std::numeric_limits<int>::max()))
+    throw std::invalid_argument("pcl_pbmh::buildRadiusGraph: too many points for int indices");
+
+  const int n = static_cast<int>(points.cols());
+  const int threads = num_threads == 0 ? omp_get_max_threads() : static_cast<int>(num_threads);
+  const double r2 = radius * radius;
+
+  RadiusGraph graph;
+  graph.radius = radius;
+  graph.offsets.assign(static_cast<std::size_t>(n) + 1, 0);
+
+  // Bounding box of the finite points.
+  std::array<double, 3> lo, hi;
+  lo.fill(std::numeric_limits<double>::infinity());
+  hi.fill(-std::numeric_limits<double>::infinity());
+  std::vector<char> finite(n, 0);
+  int finite_count = 0;
+  for (int i = 0; i < n; ++i) {
+    const auto p = points.col(i);
+    if (!(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2])))
+      continue;
+    finite[i] = 1;
+    ++finite_count;
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], p[k]);
+      hi[k] = std::max(hi[k], p[k]);
+    }
+  }
+  if (finite_count == 0)
+    return graph;
+
+  const std::array<AxisMap, 3> maps = {makeAxisMap(lo[0], hi[0], radius), makeAxisMap(lo[1], hi[1], radius),
+                                       makeAxisMap(lo[2], hi[2], radius)};
+
+  // Cell of each point (indexed by point), and all finite points sorted by (cell, index).
+  std::vector<GridEntry> cell_of(n);
+  std::vector<GridEntry> sorted;
+  sorted.reserve(finite_count);
+  for (int i = 0; i < n; ++i) {
+    if (!finite[i])
+      continue;
+    const auto p = points.col(i);
+    cell_of[i] = GridEntry{maps[0].cell(p[0]), maps[1].cell(p[1]), maps[2].cell(p[2]), i};
+    sorted.push_back(cell_of[i]);
+  }
+  std::sort(sorted.begin(), sorted.end(), [](const GridEntry& a, const GridEntry& b) {
+    return std::tie(a.cx, a.cy, a.cz, a.index) < std::tie(b.cx, b.cy, b.cz, b.index);
+  });
+  // Coordinates in grid order, so that the inner loop reads memory contiguously.
+  std::vector<double> sorted_xyz(3 * static_cast<std::size_t>(finite_count));
+  std::vector<int> sorted_index(finite_count);
+  for (int s = 0; s < finite_count; ++s) {
+    const int j = sorted[s].index;
+    sorted_index[s] = j;
+    for (int k = 0; k < 3; ++k)
+      sorted_xyz[3 * static_cast<std::size_t>(s) + k] = points(k, j);
+  }
+
+  // Rows are produced in fixed chunks of consecutive point indices; each chunk fills its own
+  // buffers, so the result does not depend on the thread count or the schedule.
+  constexpr int kChunk = 2048;
+  const int num_chunks = (n + kChunk - 1) / kChunk;
+  std::vector<std::vector<int>> chunk_indices(num_chunks);
+  std::vector<std::vector<double>> chunk_d2(num_chunks);
+
+#pragma omp parallel num_threads(threads)
+  {
+    std::vector<std::pair<int, double>> row; // per-thread scratch
+#pragma omp for schedule(dynamic, 1)
+    for (int c = 0; c < num_chunks; ++c) {
+      const int begin = c * kChunk;
+      const int end = std::min(n, begin + kChunk);
+      std::vector<int>& out_idx = chunk_indices[c];
+      std::vector<double>& out_d2 = chunk_d2[c];
+      for (int i = begin; i < end; ++i) {
+        if (!finite[i]) {
+          graph.offsets[i + 1] = 0;
+          continue;
+        }
+        const GridEntry& ci = cell_of[i];
+        const double xi = points(0, i), yi = points(1, i), zi = points(2, i);
+        row.clear();
+        for (std::int64_t dx = -1; dx <= 1; ++dx) {
+          for (std::int64_t dy = -1; dy <= 1; ++dy) {
+            const std::int64_t cx = ci.cx + dx, cy = ci.cy + dy;
+            // Cells (cx, cy, cz-1 .. cz+1) are contiguous in the sorted order: one range each.
+            const auto first = std::lower_bound(
+                sorted.begin(), sorted.end(), 0,
+                [&](const GridEntry& e, int) { return cellLess(e, cx, cy, ci.cz - 1); });
+            const auto last = std::lower_bound(
+                first, sorted.end(), 0,
+                [&](const GridEntry& e, int) { return cellLess(e, cx, cy, ci.cz + 2); });
+            for (auto it = first; it != last; ++it) {
+              const std::size_t s = static_cast<std::size_t>(it - sorted.begin());
+              const int j = sorted_index[s];
+              if (j == i)
+                continue;
+              // dx = x_i - x_j: swapping i and j only flips signs, so d2 is bitwise symmetric.
+              const double ex = xi - sorted_xyz[3 * s];
+              const double ey = yi - sorted_xyz[3 * s + 1];
+              const double ez = zi - sorted_xyz[3 * s + 2];
+              const double d2 = ex * ex + ey * ey + ez * ez;
+              if (d2 <= r2)
+                row.emplace_back(j, d2);
+            }
+          }
+        }
+        std::sort(row.begin(), row.end(),
+                  [](const std::pair<int, double>& a, const std::pair<int, double>& b) { return a.first < b.first; });
+        for (const auto& e : row) {
+          out_idx.push_back(e.first);
+          out_d2.push_back(e.second);
+        }
+        graph.offsets[i + 1] = static_cast<std::int64_t>(row.size());
+      }
+    }
+  }
+
+  // Prefix sum of row lengths, then copy each chunk to its place.
+  for (int i = 0; i < n; ++i)
+    graph.offsets[i + 1] += graph.offsets[i];
+  const std::int64_t total = graph.offsets[n];
+  graph.indices.resize(static_cast<std::size_t>(total));
+  graph.squared_distances.resize(static_cast<std::size_t>(total));
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int c = 0; c < num_chunks; ++c) {
+    const std::int64_t at = graph.offsets[c * kChunk];
+    std::copy(chunk_indices[c].begin(), chunk_indices[c].end(), graph.indices.begin() + at);
+    std::copy(chunk_d2[c].begin(), chunk_d2[c].end(), graph.squared_distances.begin() + at);
+    std::vector<int>().swap(chunk_indices[c]);
+    std::vector<double>().swap(chunk_d2[c]);
+  }
+  return graph;
+}
+
+} // namespace pcl_pbmh
