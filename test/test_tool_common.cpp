@@ -1,0 +1,518 @@
+/*
+ * Tests of tools/tool_common.h: robust loading, atomic saving, field helpers, option parsing.
+ * Every file used here is generated in a fresh temporary directory.
+ */
+#include "../tools/tool_common.h"
+
+#include <gtest/gtest.h>
+
+#include <pcl/io/pcd_io.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+using namespace pcl_pbmh::tools;
+
+namespace {
+
+/// A fresh, empty directory per test, removed afterwards.
+class TempDir
+{
+public:
+  TempDir()
+  {
+    std::string tmpl = (fs::temp_directory_path() / "pbmh_tool_common_XXXXXX").string();
+    std::vector<char> buf(tmpl.begin(), tmpl.end());
+    buf.push_back('\0');
+    path_ = ::mkdtemp(buf.data());
+  }
+  ~TempDir()
+  {
+    std::error_code ec;
+    fs::permissions(path_, fs::perms::owner_all, fs::perm_options::add, ec);
+    fs::remove_all(path_, ec);
+  }
+  std::string
+  file(const std::string& name) const
+  {
+    return (fs::path(path_) / name).string();
+  }
+  const std::string&
+  path() const
+  {
+    return path_;
+  }
+  /// Names of all entries (including hidden ones), sorted.
+  std::vector<std::string>
+  entries() const
+  {
+    std::vector<std::string> out;
+    for (const auto& e : fs::directory_iterator(path_))
+      out.push_back(e.path().filename().string());
+    std::sort(out.begin(), out.end());
+    return out;
+  }
+
+private:
+  std::string path_;
+};
+
+pcl::PointCloud<pcl::PointXYZ>
+smallCloud(std::size_t n)
+{
+  pcl::PointCloud<pcl::PointXYZ> c;
+  for (std::size_t i = 0; i < n; ++i)
+    c.push_back(pcl::PointXYZ(static_cast<float>(i), 0.5f * static_cast<float>(i), -1.0f));
+  return c;
+}
+
+void
+writeBytes(const std::string& path, const std::string& bytes)
+{
+  std::ofstream os(path, std::ios::binary);
+  os << bytes;
+}
+
+std::string
+readBytes(const std::string& path)
+{
+  std::ifstream is(path, std::ios::binary);
+  std::stringstream ss;
+  ss << is.rdbuf();
+  return ss.str();
+}
+
+} // namespace
+
+TEST(ToolCommonLoad, RoundTripAllFormats)
+{
+  TempDir dir;
+  const auto cloud = smallCloud(50);
+  pcl::io::savePCDFileASCII(dir.file("a.pcd"), cloud);
+  pcl::io::savePCDFileBinary(dir.file("b.pcd"), cloud);
+  pcl::io::savePCDFileBinaryCompressed(dir.file("c.pcd"), cloud);
+  for (const char* name : {"a.pcd", "b.pcd", "c.pcd"}) {
+    pcl::PCLPointCloud2 c2;
+    std::string error;
+    ASSERT_TRUE(loadCloud(dir.file(name), c2, error)) << name << ": " << error;
+    pcl::PointCloud<pcl::PointXYZ> back;
+    ASSERT_TRUE(toPointXYZ(c2, back, error)) << error;
+    ASSERT_EQ(back.size(), cloud.size());
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      EXPECT_EQ(back[i].x, cloud[i].x);
+      EXPECT_EQ(back[i].y, cloud[i].y);
+      EXPECT_EQ(back[i].z, cloud[i].z);
+    }
+  }
+}
+
+TEST(ToolCommonLoad, MissingFileAndDirectory)
+{
+  TempDir dir;
+  pcl::PCLPointCloud2 c2;
+  std::string error;
+  EXPECT_FALSE(loadCloud(dir.file("nope.pcd"), c2, error));
+  EXPECT_NE(error.find("no such file"), std::string::npos) << error;
+  EXPECT_FALSE(loadCloud(dir.path(), c2, error));
+  EXPECT_NE(error.find("directory"), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos);
+}
+
+TEST(ToolCommonLoad, EmptyAndGarbageFiles)
+{
+  TempDir dir;
+  writeBytes(dir.file("empty.pcd"), "");
+  std::mt19937_64 rng(7);
+  std::string garbage;
+  for (int i = 0; i < 4096; ++i)
+    garbage.push_back(static_cast<char>(rng() & 0xff));
+  writeBytes(dir.file("garbage.pcd"), garbage);
+  writeBytes(dir.file("text.pcd"), "hello world\nthis is not a point cloud\n");
+  for (const char* name : {"empty.pcd", "garbage.pcd", "text.pcd"}) {
+    pcl::PCLPointCloud2 c2;
+    std::string error;
+    EXPECT_FALSE(loadCloud(dir.file(name), c2, error)) << name;
+    EXPECT_FALSE(error.empty());
+    EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+  }
+}
+
+TEST(ToolCommonLoad, TruncatedFilesEveryLength)
+{
+  // Cut each format at many lengths (inside the header, inside the data): never a crash, never a
+  // success with fewer points than the header promised.
+  TempDir dir;
+  const auto cloud = smallCloud(200);
+  pcl::io::savePCDFileASCII(dir.file("a.pcd"), cloud);
+  pcl::io::savePCDFileBinary(dir.file("b.pcd"), cloud);
+  pcl::io::savePCDFileBinaryCompressed(dir.file("c.pcd"), cloud);
+  for (const char* name : {"a.pcd", "b.pcd", "c.pcd"}) {
+    const std::string full = readBytes(dir.file(name));
+    ASSERT_GT(full.size(), 100u);
+    int failures = 0, tried = 0;
+    for (std::size_t len = 0; len < full.size(); len += std::max<std::size_t>(1, full.size() / 97)) {
+      const std::string cut = dir.file("cut.pcd");
+      writeBytes(cut, full.substr(0, len));
+      pcl::PCLPointCloud2 c2;
+      std::string error;
+      ++tried;
+      const bool ok = loadCloud(cut, c2, error);
+      if (!ok) {
+        ++failures;
+        EXPECT_FALSE(error.empty());
+        EXPECT_EQ(error.find('\n'), std::string::npos);
+      }
+      else {
+        // ASCII cut exactly after a complete line of the last point could still be complete;
+        // a success must in any case deliver the full, consistent cloud.
+        EXPECT_EQ(pointCount(c2), 200u) << name << " cut at " << len;
+        EXPECT_EQ(c2.data.size(), 200u * c2.point_step);
+      }
+    }
+    EXPECT_EQ(failures, tried) << name << ": a truncated file loaded";
+  }
+}
+
+TEST(ToolCommonLoad, BinaryCorruptCompressedSizes)
+{
+  TempDir dir;
+  pcl::io::savePCDFileBinaryCompressed(dir.file("c.pcd"), smallCloud(100));
+  std::string bytes = readBytes(dir.file("c.pcd"));
+  const std::size_t data = bytes.find("DATA binary_compressed\n");
+  ASSERT_NE(data, std::string::npos);
+  const std::size_t idx = data + std::string("DATA binary_compressed\n").size();
+  // Claim a huge uncompressed size: must be refused, not allocated.
+  std::string bad = bytes;
+  bad[idx + 4] = '\xff';
+  bad[idx + 5] = '\xff';
+  bad[idx + 6] = '\xff';
+  bad[idx + 7] = '\x7f';
+  writeBytes(dir.file("bad.pcd"), bad);
+  pcl::PCLPointCloud2 c2;
+  std::string error;
+  EXPECT_FALSE(loadCloud(dir.file("bad.pcd"), c2, error));
+  // Claim a compressed block larger than the file.
+  bad = bytes;
+  bad[idx + 3] = '\x7f';
+  writeBytes(dir.file("bad2.pcd"), bad);
+  EXPECT_FALSE(loadCloud(dir.file("bad2.pcd"), c2, error));
+  EXPECT_NE(error.find("truncated"), std::string::npos) << error;
+  // Scramble the compressed payload.
+  bad = bytes;
+  for (std::size_t i = idx + 8; i < bad.size(); ++i)
+    bad[i] = static_cast<char>(0xA5 ^ static_cast<unsigned char>(bad[i]));
+  writeBytes(dir.file("bad3.pcd"), bad);
+  EXPECT_FALSE(loadCloud(dir.file("bad3.pcd"), c2, error));
+}
+
+TEST(ToolCommonLoad, HugePointCountInHeader)
+{
+  TempDir dir;
+  writeBytes(dir.file("h.pcd"),
+             "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+             "WIDTH 4000000000\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 4000000000\nDATA binary\n"
+             "0123456789ab");
+  writeBytes(dir.file("ha.pcd"),
+             "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+             "WIDTH 4000000000\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 4000000000\nDATA ascii\n"
+             "1 2 3\n");
+  pcl::PCLPointCloud2 c2;
+  std::string error;
+  EXPECT_FALSE(loadCloud(dir.file("h.pcd"), c2, error));
+  EXPECT_FALSE(loadCloud(dir.file("ha.pcd"), c2, error));
+}
+
+TEST(ToolCommonLoad, NoXyzAndEmptyCloud)
+{
+  TempDir dir;
+  pcl::PointCloud<pcl::Normal> normals;
+  normals.push_back(pcl::Normal(0, 0, 1));
+  pcl::io::savePCDFileBinary(dir.file("n.pcd"), normals);
+  pcl::PCLPointCloud2 c2;
+  std::string error;
+  EXPECT_FALSE(loadCloud(dir.file("n.pcd"), c2, error));
+  EXPECT_NE(error.find("x, y, z"), std::string::npos) << error;
+
+  writeBytes(dir.file("e.pcd"),
+             "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+             "WIDTH 0\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 0\nDATA ascii\n");
+  EXPECT_FALSE(loadCloud(dir.file("e.pcd"), c2, error));
+  EXPECT_NE(error.find("empty"), std::string::npos) << error;
+}
+
+TEST(ToolCommonLoad, AsciiWithTooFewLines)
+{
+  TempDir dir;
+  writeBytes(dir.file("s.pcd"),
+             "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+             "WIDTH 5\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 5\nDATA ascii\n"
+             "1 2 3\n4 5 6\n");
+  pcl::PCLPointCloud2 c2;
+  std::string error;
+  EXPECT_FALSE(loadCloud(dir.file("s.pcd"), c2, error));
+}
+
+TEST(ToolCommonSave, AtomicSaveAndRoundTrip)
+{
+  TempDir dir;
+  const auto c2 = toCloud2(smallCloud(30));
+  std::string error;
+  ASSERT_TRUE(saveCloudAtomic(dir.file("out.pcd"), c2, false, "", error)) << error;
+  ASSERT_TRUE(saveCloudAtomic(dir.file("out_ascii.pcd"), c2, true, "", error)) << error;
+  EXPECT_NE(readBytes(dir.file("out.pcd")).find("DATA binary_compressed"), std::string::npos);
+  EXPECT_NE(readBytes(dir.file("out_ascii.pcd")).find("DATA ascii"), std::string::npos);
+  for (const char* name : {"out.pcd", "out_ascii.pcd"}) {
+    pcl::PCLPointCloud2 back;
+    ASSERT_TRUE(loadCloud(dir.file(name), back, error)) << error;
+    Eigen::Matrix3Xd a, b;
+    ASSERT_TRUE(toMatrix3Xd(back, a, error));
+    ASSERT_TRUE(toMatrix3Xd(c2, b, error));
+    EXPECT_EQ(a, b) << name;
+  }
+  // No temporary left behind.
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"out.pcd", "out_ascii.pcd"}));
+  // Overwriting an existing output works and replaces it.
+  const auto bigger = toCloud2(smallCloud(60));
+  ASSERT_TRUE(saveCloudAtomic(dir.file("out.pcd"), bigger, false, "", error)) << error;
+  pcl::PCLPointCloud2 back;
+  ASSERT_TRUE(loadCloud(dir.file("out.pcd"), back, error));
+  EXPECT_EQ(pointCount(back), 60u);
+}
+
+TEST(ToolCommonSave, AsciiKeepsDoublePrecision)
+{
+  TempDir dir;
+  auto c2 = toCloud2(smallCloud(3));
+  Eigen::MatrixXd v(3, 1);
+  v << 0.1, 1.0 / 3.0, 2.718281828459045;
+  std::string error;
+  ASSERT_TRUE(appendFields(c2, {"area"}, v, pcl::PCLPointField::FLOAT64, error)) << error;
+  ASSERT_TRUE(saveCloudAtomic(dir.file("d.pcd"), c2, true, "", error)) << error;
+  pcl::PCLPointCloud2 back;
+  ASSERT_TRUE(loadCloud(dir.file("d.pcd"), back, error)) << error;
+  std::vector<double> area;
+  ASSERT_TRUE(getFieldAsDouble(back, "area", area, error));
+  for (int i = 0; i < 3; ++i)
+    EXPECT_EQ(area[i], v(i, 0));
+}
+
+TEST(ToolCommonSave, RefusesSameFileAsInput)
+{
+  TempDir dir;
+  const auto c2 = toCloud2(smallCloud(10));
+  std::string error;
+  ASSERT_TRUE(saveCloudAtomic(dir.file("in.pcd"), c2, false, "", error));
+  const std::string before = readBytes(dir.file("in.pcd"));
+  const auto other = toCloud2(smallCloud(20));
+  EXPECT_FALSE(saveCloudAtomic(dir.file("in.pcd"), other, false, dir.file("in.pcd"), error));
+  EXPECT_NE(error.find("same file"), std::string::npos) << error;
+  // Spelled differently (./, ..), and through a hard link and a symlink.
+  const std::string odd = dir.path() + "/./sub/../in.pcd";
+  fs::create_directory(dir.file("sub"));
+  EXPECT_FALSE(saveCloudAtomic(odd, other, false, dir.file("in.pcd"), error));
+  fs::create_hard_link(dir.file("in.pcd"), dir.file("hard.pcd"));
+  EXPECT_FALSE(saveCloudAtomic(dir.file("hard.pcd"), other, false, dir.file("in.pcd"), error));
+  fs::create_symlink(dir.file("in.pcd"), dir.file("soft.pcd"));
+  EXPECT_FALSE(saveCloudAtomic(dir.file("soft.pcd"), other, false, dir.file("in.pcd"), error));
+  EXPECT_FALSE(writeFileAtomic(dir.file("in.pcd"), [](std::ostream& os) { return bool(os << "x"); },
+                               dir.file("in.pcd"), error));
+  EXPECT_EQ(readBytes(dir.file("in.pcd")), before);
+}
+
+TEST(ToolCommonSave, UnwritableDestinations)
+{
+  TempDir dir;
+  const auto c2 = toCloud2(smallCloud(10));
+  std::string error;
+  EXPECT_FALSE(saveCloudAtomic(dir.file("missing_dir/out.pcd"), c2, false, "", error));
+  EXPECT_NE(error.find("does not exist"), std::string::npos) << error;
+  writeBytes(dir.file("plain"), "x");
+  EXPECT_FALSE(saveCloudAtomic(dir.file("plain/out.pcd"), c2, false, "", error));
+  EXPECT_NE(error.find("not a directory"), std::string::npos) << error;
+  fs::create_directory(dir.file("adir.pcd"));
+  EXPECT_FALSE(saveCloudAtomic(dir.file("adir.pcd"), c2, false, "", error));
+  EXPECT_EQ(error.find('\n'), std::string::npos);
+
+  // A read-only directory (only meaningful when not running as root, who may write anyway).
+  fs::create_directory(dir.file("ro"));
+  fs::permissions(dir.file("ro"), fs::perms::owner_read | fs::perms::owner_exec);
+  const bool ro_ok = saveCloudAtomic(dir.file("ro/out.pcd"), c2, false, "", error);
+  if (::geteuid() != 0) {
+    EXPECT_FALSE(ro_ok);
+    EXPECT_NE(error.find("cannot write"), std::string::npos) << error;
+  }
+  fs::permissions(dir.file("ro"), fs::perms::owner_all);
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"adir.pcd", "plain", "ro"}));
+}
+
+TEST(ToolCommonSave, FailureLeavesExistingOutputIntact)
+{
+  TempDir dir;
+  std::string error;
+  ASSERT_TRUE(writeFileAtomic(dir.file("values.txt"), [](std::ostream& os) { return bool(os << "old\n"); }, "",
+                              error));
+  // The writer fails halfway: the old content stays, no temporary remains.
+  EXPECT_FALSE(writeFileAtomic(dir.file("values.txt"),
+                               [](std::ostream& os) {
+                                 os << "partial new content";
+                                 return false;
+                               },
+                               "", error));
+  EXPECT_EQ(readBytes(dir.file("values.txt")), "old\n");
+  // A writer that throws is a failure too.
+  EXPECT_FALSE(writeFileAtomic(dir.file("values.txt"),
+                               [](std::ostream& os) -> bool {
+                                 os << "partial";
+                                 throw std::runtime_error("boom");
+                               },
+                               "", error));
+  EXPECT_EQ(readBytes(dir.file("values.txt")), "old\n");
+  EXPECT_NE(error.find("boom"), std::string::npos);
+
+  // An inconsistent cloud is refused before anything is written over an existing PCD.
+  auto c2 = toCloud2(smallCloud(10));
+  ASSERT_TRUE(saveCloudAtomic(dir.file("out.pcd"), c2, false, "", error));
+  const std::string before = readBytes(dir.file("out.pcd"));
+  c2.data.resize(c2.data.size() - 3);
+  EXPECT_FALSE(saveCloudAtomic(dir.file("out.pcd"), c2, false, "", error));
+  EXPECT_EQ(readBytes(dir.file("out.pcd")), before);
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"out.pcd", "values.txt"}));
+}
+
+TEST(ToolCommonFields, AppendKeepsInputFieldsAndReplaces)
+{
+  pcl::PointCloud<pcl::PointNormal> pn;
+  for (int i = 0; i < 5; ++i) {
+    pcl::PointNormal p;
+    p.x = static_cast<float>(i);
+    p.y = 1;
+    p.z = 2;
+    p.normal_x = 0;
+    p.normal_y = 0;
+    p.normal_z = 1;
+    p.curvature = 0.25f;
+    pn.push_back(p);
+  }
+  auto c2 = toCloud2(pn);
+  Eigen::MatrixXd v(5, 2);
+  for (int i = 0; i < 5; ++i)
+    v.row(i) << i * 0.5, -i;
+  std::string error;
+  ASSERT_TRUE(appendFields(c2, {"h0", "h1"}, v, pcl::PCLPointField::FLOAT32, error)) << error;
+  EXPECT_TRUE(hasNormals(c2));
+  EXPECT_TRUE(hasField(c2, "curvature"));
+  std::vector<double> h1;
+  ASSERT_TRUE(getFieldAsDouble(c2, "h1", h1, error));
+  EXPECT_EQ(h1[3], -3.0);
+  pcl::PointCloud<pcl::PointNormal> back;
+  ASSERT_TRUE(toPointNormal(c2, back, error)) << error;
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(back[i].x, pn[i].x);
+    EXPECT_EQ(back[i].normal_z, 1.0f);
+    EXPECT_EQ(back[i].curvature, 0.25f);
+  }
+  // Replace h0 with a double field: one h0 only, new values, other fields intact.
+  Eigen::MatrixXd w = Eigen::MatrixXd::Constant(5, 1, 1.0 / 3.0);
+  ASSERT_TRUE(appendFields(c2, {"h0"}, w, pcl::PCLPointField::FLOAT64, error)) << error;
+  int count = 0;
+  for (const auto& f : c2.fields)
+    count += f.name == "h0";
+  EXPECT_EQ(count, 1);
+  std::vector<double> h0;
+  ASSERT_TRUE(getFieldAsDouble(c2, "h0", h0, error));
+  EXPECT_EQ(h0[2], 1.0 / 3.0);
+  ASSERT_TRUE(getFieldAsDouble(c2, "h1", h1, error));
+  EXPECT_EQ(h1[4], -4.0);
+  ASSERT_TRUE(toPointNormal(c2, back, error));
+  EXPECT_EQ(back[4].x, 4.0f);
+  // Wrong shape is refused, cloud unchanged.
+  const auto fields_before = c2.fields.size();
+  EXPECT_FALSE(appendFields(c2, {"a"}, Eigen::MatrixXd::Zero(4, 1), pcl::PCLPointField::FLOAT32, error));
+  EXPECT_FALSE(appendFields(c2, {"a", "a"}, Eigen::MatrixXd::Zero(5, 2), pcl::PCLPointField::FLOAT32, error));
+  EXPECT_EQ(c2.fields.size(), fields_before);
+  EXPECT_FALSE(toPointNormal(toCloud2(smallCloud(3)), back, error));
+}
+
+TEST(ToolCommonFields, DoubleXyzConverted)
+{
+  // fromPCLPointCloud2 would leave double x, y, z unset; ours converts any type.
+  pcl::PCLPointCloud2 c2;
+  c2.width = 2;
+  c2.height = 1;
+  Eigen::MatrixXd v(2, 3);
+  v << 1.5, 2.5, 3.5, -1, -2, -3;
+  std::string error;
+  ASSERT_TRUE(appendFields(c2, {"x", "y", "z"}, v, pcl::PCLPointField::FLOAT64, error)) << error;
+  Eigen::Matrix3Xd m;
+  ASSERT_TRUE(toMatrix3Xd(c2, m, error)) << error;
+  EXPECT_EQ(m(2, 0), 3.5);
+  EXPECT_EQ(m(0, 1), -1.0);
+  pcl::PointCloud<pcl::PointXYZ> xyz;
+  ASSERT_TRUE(toPointXYZ(c2, xyz, error));
+  EXPECT_EQ(xyz[1].y, -2.0f);
+}
+
+TEST(ToolCommonOptions, StrictParsing)
+{
+  const char* args[] = {"tool", "in.pcd", "-n", "12", "-t", "abc", "-s", "-3.5", "out.pcd", "-quiet", "-seed", "18446744073709551615"};
+  int argc = static_cast<int>(sizeof(args) / sizeof(args[0]));
+  char** argv = const_cast<char**>(args);
+  std::string error;
+  const std::vector<std::string> values = {"-n", "-t", "-s", "-seed"};
+  EXPECT_TRUE(checkOptions(argc, argv, values, {}, error)) << error;
+  EXPECT_EQ(positionalArguments(argc, argv, values), (std::vector<std::string>{"in.pcd", "out.pcd"}));
+  std::int64_t n = 0;
+  EXPECT_EQ(parseInt64(argc, argv, "-n", n, 1, 100, error), ParseResult::kOk);
+  EXPECT_EQ(n, 12);
+  EXPECT_EQ(parseInt64(argc, argv, "-n", n, 20, 100, error), ParseResult::kError);
+  double d = 0;
+  EXPECT_EQ(parseDouble(argc, argv, "-t", d, 0, 1, error), ParseResult::kError);
+  EXPECT_EQ(parseDouble(argc, argv, "-s", d, -10, 10, error), ParseResult::kOk);
+  EXPECT_EQ(d, -3.5);
+  EXPECT_EQ(parseDouble(argc, argv, "-missing", d, 0, 1, error), ParseResult::kAbsent);
+  std::uint64_t seed = 0;
+  EXPECT_EQ(parseUInt64(argc, argv, "-seed", seed, error), ParseResult::kOk);
+  EXPECT_EQ(seed, 18446744073709551615ull);
+  EXPECT_TRUE(parseCommonOptions(argc, argv).quiet);
+  pcl::console::setVerbosityLevel(pcl::console::L_INFO);
+  // Unknown option and missing value.
+  EXPECT_FALSE(checkOptions(argc, argv, {"-n", "-t", "-s"}, {}, error));
+  EXPECT_NE(error.find("-seed"), std::string::npos);
+  const char* args2[] = {"tool", "in.pcd", "-n"};
+  EXPECT_FALSE(checkOptions(3, const_cast<char**>(args2), values, {}, error));
+  EXPECT_TRUE(hasPcdExtension("a/b.PCD"));
+  EXPECT_FALSE(hasPcdExtension("a/b.ply"));
+  EXPECT_EQ(oneLine("a\nb\n"), "a b");
+}
+
+TEST(ToolCommonProgress, QuietPrintsNothingAndTimerSums)
+{
+  testing::internal::CaptureStderr();
+  {
+    Progress p("stage", 10, true);
+    for (int i = 0; i <= 10; ++i)
+      p.update(i);
+    p.finish();
+    StageTimer t(true);
+    t.start("a");
+    t.start("b");
+    EXPECT_GE(t.stop(), 0.0);
+  }
+  EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
+  testing::internal::CaptureStderr();
+  {
+    Progress p("stage", 4, false);
+    p.finish();
+    StageTimer t(false);
+    t.start("load");
+    t.stop();
+  }
+  const std::string out = testing::internal::GetCapturedStderr();
+  EXPECT_NE(out.find("[stage] 100% "), std::string::npos) << out;
+  EXPECT_NE(out.find("load: "), std::string::npos) << out;
+}

@@ -1,0 +1,1254 @@
+/*
+ * pcl_pbmh: conventions and helpers shared by every pcl_pbmh_* command-line tool.
+ *
+ * Header-only on purpose: the tools are thin programs and must not need another library target.
+ * The conventions implemented here are documented in docs/TOOLS.md:
+ *  - every tool takes -h / --help (usage with defaults), -quiet (errors only), -ascii (ASCII PCD);
+ *  - errors are one line, "Error: <reason>", on stderr, and the exit code is 1;
+ *  - inputs are validated before PCL reads them (a truncated or garbage PCD never crashes a tool);
+ *  - outputs are written to a temporary file in the destination directory and renamed over the
+ *    destination only on success, so a failed run never leaves a partial file nor touches an
+ *    existing output; an output that is the same file as an input is refused;
+ *  - the input's fields are kept and new fields are appended (pcl::concatenateFields).
+ */
+#pragma once
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/common/io.h>
+#include <pcl/console/parse.h>
+#include <pcl/console/print.h>
+#include <pcl/console/time.h>
+#include <pcl/conversions.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <mutex>
+#include <sstream>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+namespace pcl_pbmh {
+namespace tools {
+
+// ------------------------------------------------------------------------------------------------
+// Errors
+// ------------------------------------------------------------------------------------------------
+
+/** \brief Collapse a message to one line (newlines and tabs become spaces, trailing blanks cut),
+ *  so every error a tool prints is exactly one line. */
+inline std::string
+oneLine(const std::string& message)
+{
+  std::string s = message;
+  std::replace_if(s.begin(), s.end(), [](char c) { return c == '\n' || c == '\r' || c == '\t'; }, ' ');
+  while (!s.empty() && s.back() == ' ')
+    s.pop_back();
+  return s;
+}
+
+/** \brief Print "Error: <message>" (one line) with pcl::console::print_error and return 1.
+ *
+ * Use as `return pcl_pbmh::tools::fail("...");` from main(): the exit code of every failing tool
+ * is 1. Errors are printed even with -quiet.
+ */
+inline int
+fail(const std::string& message)
+{
+  // print_error obeys the verbosity level; an error must always reach the user.
+  if (!pcl::console::isVerbosityLevelEnabled(pcl::console::L_ERROR))
+    pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
+  pcl::console::print_error("Error: %s\n", oneLine(message).c_str());
+  return 1;
+}
+
+/** \brief Human-readable text of an errno value. */
+inline std::string
+errnoText(int err)
+{
+  return std::error_code(err, std::generic_category()).message();
+}
+
+// ------------------------------------------------------------------------------------------------
+// Command-line conventions
+// ------------------------------------------------------------------------------------------------
+
+/** \brief Options every tool understands. */
+struct CommonOptions
+{
+  bool help = false;  ///< -h or --help given: print usage (with defaults) and exit 0
+  bool quiet = false; ///< -quiet: only errors are printed (no progress, no timings, no PCL warnings)
+  bool ascii = false; ///< -ascii: write ASCII PCD instead of binary compressed
+};
+
+/** \brief The switches handled by parseCommonOptions(), for checkOptions(). */
+inline std::vector<std::string>
+commonSwitches()
+{
+  return {"-h", "--help", "-help", "-quiet", "-ascii"};
+}
+
+/** \brief Parse -h/--help, -quiet and -ascii. With -quiet the PCL console verbosity is lowered to
+ *  L_ERROR, so PCL's own warnings are silenced too. */
+inline CommonOptions
+parseCommonOptions(int argc, char** argv)
+{
+  CommonOptions o;
+  o.help = pcl::console::find_switch(argc, argv, "-h") || pcl::console::find_switch(argc, argv, "--help") ||
+           pcl::console::find_switch(argc, argv, "-help");
+  o.quiet = pcl::console::find_switch(argc, argv, "-quiet");
+  o.ascii = pcl::console::find_switch(argc, argv, "-ascii");
+  if (o.quiet)
+    pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
+  return o;
+}
+
+/** \brief Whether argv[i] looks like an option ("-x", "--x") rather than a value or a file.
+ *  Negative numbers ("-1", "-.5") are values, not options. */
+inline bool
+looksLikeOption(const char* arg)
+{
+  if (arg == nullptr || arg[0] != '-' || arg[1] == '\0')
+    return false;
+  const char c = arg[1];
+  if ((c >= '0' && c <= '9') || c == '.')
+    return false;
+  return true;
+}
+
+/** \brief Reject unknown options and options missing their value.
+ *
+ * pcl::console silently ignores what it does not know; a mistyped option would then run with the
+ * default value. This makes a typo an error instead.
+ * \param[in] value_options options followed by a value (e.g. "-n", "-seed")
+ * \param[in] switches options without a value (commonSwitches() are always accepted)
+ * \param[out] error one-line reason on failure
+ */
+inline bool
+checkOptions(int argc,
+             char** argv,
+             const std::vector<std::string>& value_options,
+             const std::vector<std::string>& switches,
+             std::string& error)
+{
+  std::vector<std::string> all_switches = commonSwitches();
+  all_switches.insert(all_switches.end(), switches.begin(), switches.end());
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (std::find(value_options.begin(), value_options.end(), a) != value_options.end()) {
+      if (i + 1 >= argc) {
+        error = "option " + a + " needs a value";
+        return false;
+      }
+      ++i; // its value, whatever it looks like
+      continue;
+    }
+    if (std::find(all_switches.begin(), all_switches.end(), a) != all_switches.end())
+      continue;
+    if (looksLikeOption(argv[i])) {
+      error = "unknown option " + a + " (see -h)";
+      return false;
+    }
+  }
+  return true;
+}
+
+/** \brief The positional arguments (neither options nor option values), in order. */
+inline std::vector<std::string>
+positionalArguments(int argc, char** argv, const std::vector<std::string>& value_options)
+{
+  std::vector<std::string> out;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (std::find(value_options.begin(), value_options.end(), a) != value_options.end()) {
+      ++i;
+      continue;
+    }
+    if (looksLikeOption(argv[i]))
+      continue;
+    out.push_back(a);
+  }
+  return out;
+}
+
+/** \brief Whether a path names a .pcd file (case-insensitive extension). */
+inline bool
+hasPcdExtension(const std::string& path)
+{
+  if (path.size() < 5)
+    return false;
+  std::string ext = path.substr(path.size() - 4);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".pcd";
+}
+
+/** \brief Index of the value of option `name` in argv (the last occurrence wins, as in
+ *  pcl::console::parse_argument), or -1 if the option is absent or has no value. */
+inline int
+optionValueIndex(int argc, char** argv, const std::string& name)
+{
+  int found = -1;
+  for (int i = 1; i + 1 < argc; ++i)
+    if (name == argv[i])
+      found = i + 1;
+  return found;
+}
+
+/** \brief Result of parsing one option. */
+enum class ParseResult {
+  kAbsent, ///< option not given: the default stays
+  kOk,     ///< parsed and in range
+  kError,  ///< given but malformed or out of range (see error)
+};
+
+/** \brief Parse a double option strictly (the whole value must be a finite number in [min, max]).
+ *
+ * pcl::console::parse_argument uses atof, which turns "abc" into 0; this does not.
+ */
+inline ParseResult
+parseDouble(int argc, char** argv, const std::string& name, double& value, double min, double max, std::string& error)
+{
+  const int i = optionValueIndex(argc, argv, name);
+  if (i < 0)
+    return ParseResult::kAbsent;
+  const char* s = argv[i];
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(s, &end);
+  if (end == s || *end != '\0' || errno == ERANGE || !std::isfinite(v)) {
+    error = "option " + name + ": '" + s + "' is not a number";
+    return ParseResult::kError;
+  }
+  if (v < min || v > max) {
+    std::ostringstream os;
+    os << "option " << name << ": " << s << " is out of range [" << min << ", " << max << "]";
+    error = os.str();
+    return ParseResult::kError;
+  }
+  value = v;
+  return ParseResult::kOk;
+}
+
+/** \brief Parse an integer option strictly (decimal, whole value, in [min, max]). */
+inline ParseResult
+parseInt64(int argc,
+           char** argv,
+           const std::string& name,
+           std::int64_t& value,
+           std::int64_t min,
+           std::int64_t max,
+           std::string& error)
+{
+  const int i = optionValueIndex(argc, argv, name);
+  if (i < 0)
+    return ParseResult::kAbsent;
+  const char* s = argv[i];
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(s, &end, 10);
+  if (end == s || *end != '\0' || errno == ERANGE) {
+    error = "option " + name + ": '" + s + "' is not an integer";
+    return ParseResult::kError;
+  }
+  if (v < min || v > max) {
+    error = "option " + name + ": " + s + " is out of range [" + std::to_string(min) + ", " +
+            std::to_string(max) + "]";
+    return ParseResult::kError;
+  }
+  value = v;
+  return ParseResult::kOk;
+}
+
+/** \brief Parse an unsigned 64-bit option (e.g. a seed) strictly: decimal, no sign. */
+inline ParseResult
+parseUInt64(int argc, char** argv, const std::string& name, std::uint64_t& value, std::string& error)
+{
+  const int i = optionValueIndex(argc, argv, name);
+  if (i < 0)
+    return ParseResult::kAbsent;
+  const char* s = argv[i];
+  char* end = nullptr;
+  errno = 0;
+  const unsigned long long v = std::strtoull(s, &end, 10);
+  if (end == s || *end != '\0' || errno == ERANGE || s[0] == '-' || s[0] == '+') {
+    error = "option " + name + ": '" + s + "' is not a non-negative integer";
+    return ParseResult::kError;
+  }
+  value = v;
+  return ParseResult::kOk;
+}
+
+/** \brief Parse a string option; kAbsent if not given. */
+inline ParseResult
+parseString(int argc, char** argv, const std::string& name, std::string& value)
+{
+  const int i = optionValueIndex(argc, argv, name);
+  if (i < 0)
+    return ParseResult::kAbsent;
+  value = argv[i];
+  return ParseResult::kOk;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Console verbosity guard (so PCL's own messages do not replace our one-line reason)
+// ------------------------------------------------------------------------------------------------
+
+/** \brief Lowers the PCL console verbosity for a scope and restores it afterwards.
+ *
+ * Used around PCL's PCD reader: it prints its own, sometimes misleading, errors for bad files;
+ * the tool prints one clear reason instead. With -verbose/-debug level already set (L_DEBUG or
+ * more) PCL's messages are kept, which helps diagnosing odd files.
+ */
+class ScopedVerbosity
+{
+public:
+  explicit ScopedVerbosity(pcl::console::VERBOSITY_LEVEL level) : saved_(pcl::console::getVerbosityLevel())
+  {
+    if (saved_ < pcl::console::L_DEBUG)
+      pcl::console::setVerbosityLevel(level);
+  }
+  ~ScopedVerbosity() { pcl::console::setVerbosityLevel(saved_); }
+  ScopedVerbosity(const ScopedVerbosity&) = delete;
+  ScopedVerbosity&
+  operator=(const ScopedVerbosity&) = delete;
+
+private:
+  pcl::console::VERBOSITY_LEVEL saved_;
+};
+
+// ------------------------------------------------------------------------------------------------
+// Fields
+// ------------------------------------------------------------------------------------------------
+
+/** \brief Index of field `name` in cloud.fields, or -1. */
+inline int
+fieldIndex(const pcl::PCLPointCloud2& cloud, const std::string& name)
+{
+  for (std::size_t i = 0; i < cloud.fields.size(); ++i)
+    if (cloud.fields[i].name == name)
+      return static_cast<int>(i);
+  return -1;
+}
+
+/** \brief Whether the cloud has a field called `name`. */
+inline bool
+hasField(const pcl::PCLPointCloud2& cloud, const std::string& name)
+{
+  return fieldIndex(cloud, name) >= 0;
+}
+
+/** \brief Whether the cloud has normal_x, normal_y and normal_z. */
+inline bool
+hasNormals(const pcl::PCLPointCloud2& cloud)
+{
+  return hasField(cloud, "normal_x") && hasField(cloud, "normal_y") && hasField(cloud, "normal_z");
+}
+
+/** \brief Size in bytes of a PCLPointField datatype, 0 for an unknown one. */
+inline std::size_t
+datatypeSize(std::uint8_t datatype)
+{
+  switch (datatype) {
+  case pcl::PCLPointField::INT8:
+  case pcl::PCLPointField::UINT8: return 1;
+  case pcl::PCLPointField::INT16:
+  case pcl::PCLPointField::UINT16: return 2;
+  case pcl::PCLPointField::INT32:
+  case pcl::PCLPointField::UINT32:
+  case pcl::PCLPointField::FLOAT32: return 4;
+  case pcl::PCLPointField::FLOAT64: return 8;
+  default: return 0;
+  }
+}
+
+/** \brief Number of points of a cloud (width x height), 64-bit. */
+inline std::uint64_t
+pointCount(const pcl::PCLPointCloud2& cloud)
+{
+  return static_cast<std::uint64_t>(cloud.width) * static_cast<std::uint64_t>(cloud.height);
+}
+
+/** \brief Check that a cloud's layout is self-consistent: data holds width x height points of
+ *  point_step bytes, every field fits inside a point. */
+inline bool
+checkLayout(const pcl::PCLPointCloud2& cloud, std::string& error)
+{
+  const std::uint64_t n = pointCount(cloud);
+  if (cloud.fields.empty() && cloud.data.empty())
+    return true; // a bare cloud (only width x height), e.g. before the first appendFields()
+  if (cloud.point_step == 0 && n > 0) {
+    error = "cloud has a zero point step";
+    return false;
+  }
+  if (static_cast<std::uint64_t>(cloud.row_step) * cloud.height != cloud.data.size() ||
+      static_cast<std::uint64_t>(cloud.point_step) * n != cloud.data.size()) {
+    error = "cloud data size (" + std::to_string(cloud.data.size()) + " bytes) does not match " +
+            std::to_string(n) + " points of " + std::to_string(cloud.point_step) + " bytes";
+    return false;
+  }
+  for (const auto& f : cloud.fields) {
+    const std::size_t sz = datatypeSize(f.datatype);
+    if (sz == 0) {
+      error = "field '" + f.name + "' has an unknown data type";
+      return false;
+    }
+    if (static_cast<std::uint64_t>(f.offset) + sz * std::max<std::uint32_t>(f.count, 1) > cloud.point_step) {
+      error = "field '" + f.name + "' lies outside the point";
+      return false;
+    }
+  }
+  return true;
+}
+
+/** \brief Read element 0 of field `name` of every point as double, whatever its stored type.
+ * \param[out] values N values (NaN stays NaN)
+ * \return false (with error) if the field is missing or the layout is inconsistent
+ */
+inline bool
+getFieldAsDouble(const pcl::PCLPointCloud2& cloud,
+                 const std::string& name,
+                 std::vector<double>& values,
+                 std::string& error)
+{
+  const int fi = fieldIndex(cloud, name);
+  if (fi < 0) {
+    error = "cloud has no field '" + name + "'";
+    return false;
+  }
+  if (!checkLayout(cloud, error))
+    return false;
+  const pcl::PCLPointField& f = cloud.fields[fi];
+  const std::size_t n = static_cast<std::size_t>(pointCount(cloud));
+  values.resize(n);
+  const std::uint8_t* base = cloud.data.data() + f.offset;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint8_t* p = base + i * cloud.point_step;
+    double v = 0.0;
+    // memcpy, not reinterpret_cast: PCD data need not be aligned for the field's type.
+    switch (f.datatype) {
+    case pcl::PCLPointField::INT8: { std::int8_t x; std::memcpy(&x, p, 1); v = x; break; }
+    case pcl::PCLPointField::UINT8: { std::uint8_t x; std::memcpy(&x, p, 1); v = x; break; }
+    case pcl::PCLPointField::INT16: { std::int16_t x; std::memcpy(&x, p, 2); v = x; break; }
+    case pcl::PCLPointField::UINT16: { std::uint16_t x; std::memcpy(&x, p, 2); v = x; break; }
+    case pcl::PCLPointField::INT32: { std::int32_t x; std::memcpy(&x, p, 4); v = x; break; }
+    case pcl::PCLPointField::UINT32: { std::uint32_t x; std::memcpy(&x, p, 4); v = x; break; }
+    case pcl::PCLPointField::FLOAT32: { float x; std::memcpy(&x, p, 4); v = x; break; }
+    case pcl::PCLPointField::FLOAT64: { std::memcpy(&v, p, 8); break; }
+    default: break;
+    }
+    values[i] = v;
+  }
+  return true;
+}
+
+/** \brief x, y, z of every point as a 3 x N double matrix (input units; NaN points stay NaN). */
+inline bool
+toMatrix3Xd(const pcl::PCLPointCloud2& cloud, Eigen::Matrix3Xd& points, std::string& error)
+{
+  std::vector<double> c[3];
+  const char* names[3] = {"x", "y", "z"};
+  for (int k = 0; k < 3; ++k)
+    if (!getFieldAsDouble(cloud, names[k], c[k], error))
+      return false;
+  points.resize(3, static_cast<Eigen::Index>(c[0].size()));
+  for (std::size_t i = 0; i < c[0].size(); ++i)
+    points.col(static_cast<Eigen::Index>(i)) << c[0][i], c[1][i], c[2][i];
+  return true;
+}
+
+/** \brief Convert to pcl::PointCloud<pcl::PointXYZ>, whatever the stored type of x, y, z
+ *  (pcl::fromPCLPointCloud2 silently leaves fields of another type unset, e.g. double x). */
+inline bool
+toPointXYZ(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointXYZ>& out, std::string& error)
+{
+  Eigen::Matrix3Xd p;
+  if (!toMatrix3Xd(cloud, p, error))
+    return false;
+  out.clear();
+  out.resize(static_cast<std::size_t>(p.cols()));
+  bool dense = true;
+  for (Eigen::Index i = 0; i < p.cols(); ++i) {
+    pcl::PointXYZ& q = out[static_cast<std::size_t>(i)];
+    q.x = static_cast<float>(p(0, i));
+    q.y = static_cast<float>(p(1, i));
+    q.z = static_cast<float>(p(2, i));
+    dense = dense && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
+  }
+  out.width = cloud.width;
+  out.height = cloud.height;
+  out.is_dense = dense;
+  return true;
+}
+
+/** \brief Convert to pcl::PointCloud<pcl::PointNormal>; requires normal_x/y/z (curvature is copied
+ *  when present, else 0). Normals are taken as stored (not renormalised). */
+inline bool
+toPointNormal(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointNormal>& out, std::string& error)
+{
+  if (!hasNormals(cloud)) {
+    error = "cloud has no normal_x, normal_y, normal_z fields";
+    return false;
+  }
+  const char* names[7] = {"x", "y", "z", "normal_x", "normal_y", "normal_z", "curvature"};
+  std::vector<double> c[7];
+  for (int k = 0; k < 6; ++k)
+    if (!getFieldAsDouble(cloud, names[k], c[k], error))
+      return false;
+  if (hasField(cloud, "curvature")) {
+    if (!getFieldAsDouble(cloud, "curvature", c[6], error))
+      return false;
+  }
+  else
+    c[6].assign(c[0].size(), 0.0);
+  out.clear();
+  out.resize(c[0].size());
+  bool dense = true;
+  for (std::size_t i = 0; i < c[0].size(); ++i) {
+    pcl::PointNormal& q = out[i];
+    q.x = static_cast<float>(c[0][i]);
+    q.y = static_cast<float>(c[1][i]);
+    q.z = static_cast<float>(c[2][i]);
+    q.normal_x = static_cast<float>(c[3][i]);
+    q.normal_y = static_cast<float>(c[4][i]);
+    q.normal_z = static_cast<float>(c[5][i]);
+    q.curvature = static_cast<float>(c[6][i]);
+    dense = dense && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
+  }
+  out.width = cloud.width;
+  out.height = cloud.height;
+  out.is_dense = dense;
+  return true;
+}
+
+/** \brief Append (or replace) scalar fields on a cloud, keeping every other input field.
+ *
+ * \param[in,out] cloud the cloud; on success it holds its old fields plus the new ones
+ * \param[in] names F field names (e.g. "h0", "h1", "area"); a name that already exists is replaced
+ * \param[in] values N x F matrix, row i = point i (N = width x height of the cloud)
+ * \param[in] datatype pcl::PCLPointField::FLOAT32 or FLOAT64
+ * \param[out] error one-line reason on failure (cloud unchanged)
+ */
+inline bool
+appendFields(pcl::PCLPointCloud2& cloud,
+             const std::vector<std::string>& names,
+             const Eigen::MatrixXd& values,
+             std::uint8_t datatype,
+             std::string& error)
+{
+  if (datatype != pcl::PCLPointField::FLOAT32 && datatype != pcl::PCLPointField::FLOAT64) {
+    error = "appendFields: datatype must be FLOAT32 or FLOAT64";
+    return false;
+  }
+  const std::uint64_t n = pointCount(cloud);
+  if (static_cast<std::uint64_t>(values.rows()) != n || static_cast<std::size_t>(values.cols()) != names.size()) {
+    error = "appendFields: values are " + std::to_string(values.rows()) + " x " + std::to_string(values.cols()) +
+            ", expected " + std::to_string(n) + " x " + std::to_string(names.size());
+    return false;
+  }
+  if (names.empty())
+    return true;
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    if (names[k].empty() || names[k].find_first_of(" \t\r\n") != std::string::npos) {
+      error = "appendFields: invalid field name '" + names[k] + "'";
+      return false;
+    }
+    for (std::size_t j = 0; j < k; ++j)
+      if (names[j] == names[k]) {
+        error = "appendFields: duplicate field name '" + names[k] + "'";
+        return false;
+      }
+  }
+  if (!checkLayout(cloud, error))
+    return false;
+  const std::size_t sz = datatypeSize(datatype);
+  pcl::PCLPointCloud2 extra;
+  extra.width = cloud.width;
+  extra.height = cloud.height;
+  extra.is_bigendian = cloud.is_bigendian;
+  extra.is_dense = cloud.is_dense;
+  extra.point_step = static_cast<std::uint32_t>(sz * names.size());
+  extra.row_step = extra.point_step * extra.width;
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    pcl::PCLPointField f;
+    f.name = names[k];
+    f.offset = static_cast<std::uint32_t>(k * sz);
+    f.datatype = datatype;
+    f.count = 1;
+    extra.fields.push_back(f);
+  }
+  extra.data.resize(static_cast<std::size_t>(n) * extra.point_step);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      std::uint8_t* dst = extra.data.data() + i * extra.point_step + k * sz;
+      const double v = values(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k));
+      if (datatype == pcl::PCLPointField::FLOAT32) {
+        const float f = static_cast<float>(v);
+        std::memcpy(dst, &f, 4);
+      }
+      else
+        std::memcpy(dst, &v, 8);
+    }
+
+  // Fields being replaced are removed first: pcl::concatenateFields would otherwise keep the
+  // old field when its type differs from the new one.
+  pcl::PCLPointCloud2 base;
+  bool replacing = false;
+  for (const auto& nm : names)
+    replacing = replacing || hasField(cloud, nm);
+  if (replacing) {
+    base.header = cloud.header;
+    base.width = cloud.width;
+    base.height = cloud.height;
+    base.is_bigendian = cloud.is_bigendian;
+    base.is_dense = cloud.is_dense;
+    std::vector<const pcl::PCLPointField*> kept;
+    std::uint32_t step = 0;
+    for (const auto& f : cloud.fields) {
+      if (std::find(names.begin(), names.end(), f.name) != names.end())
+        continue;
+      pcl::PCLPointField g = f;
+      g.offset = step;
+      step += static_cast<std::uint32_t>(datatypeSize(f.datatype) * std::max<std::uint32_t>(f.count, 1));
+      base.fields.push_back(g);
+      kept.push_back(&f);
+    }
+    base.point_step = step;
+    base.row_step = step * base.width;
+    base.data.resize(static_cast<std::size_t>(n) * step);
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t k = 0; k < kept.size(); ++k) {
+        const std::size_t len = datatypeSize(kept[k]->datatype) * std::max<std::uint32_t>(kept[k]->count, 1);
+        std::memcpy(base.data.data() + i * step + base.fields[k].offset,
+                    cloud.data.data() + i * cloud.point_step + kept[k]->offset,
+                    len);
+      }
+  }
+  pcl::PCLPointCloud2 out;
+  bool ok = false;
+  if (cloud.fields.empty() || (replacing && base.fields.empty())) {
+    out = extra;
+    out.header = cloud.header;
+    ok = true;
+  }
+  else
+    ok = pcl::concatenateFields(replacing ? base : cloud, extra, out);
+  if (!ok) {
+    error = "appendFields: pcl::concatenateFields failed";
+    return false;
+  }
+  cloud = std::move(out);
+  return true;
+}
+
+/** \brief Build a PCLPointCloud2 from a PointCloud<PointT> (pcl::toPCLPointCloud2). */
+template <typename PointT>
+inline pcl::PCLPointCloud2
+toCloud2(const pcl::PointCloud<PointT>& cloud)
+{
+  pcl::PCLPointCloud2 out;
+  pcl::toPCLPointCloud2(cloud, out);
+  return out;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Loading
+// ------------------------------------------------------------------------------------------------
+
+/** \brief Load a PCD file into a PCLPointCloud2, validating it first.
+ *
+ * Fails, with a one-line reason, for: a missing path, a directory, an unreadable file, a file that
+ * is not a PCD (bad header), a binary or binary-compressed file shorter than its header says
+ * (truncated), a corrupt compressed block, a cloud without x, y and z, and an empty cloud.
+ * PCL's reader can throw or read out of bounds on truncated data, so the sizes are checked here
+ * before it runs, and anything it throws is caught. PCL's own console messages are silenced
+ * during the read (unless the verbosity is L_DEBUG or higher) so the reason printed is ours.
+ *
+ * \param[in] path file name
+ * \param[out] out the cloud (unchanged on failure)
+ * \param[out] error reason on failure, starting with the path
+ */
+inline bool
+loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error)
+{
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (ec || !fs::exists(st)) {
+    error = path + ": no such file";
+    return false;
+  }
+  if (fs::is_directory(st)) {
+    error = path + ": is a directory, not a PCD file";
+    return false;
+  }
+  if (!fs::is_regular_file(st)) {
+    error = path + ": not a regular file";
+    return false;
+  }
+  const std::uintmax_t file_size = fs::file_size(path, ec);
+  if (ec) {
+    error = path + ": cannot read its size (" + ec.message() + ")";
+    return false;
+  }
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) {
+      error = path + ": cannot open for reading (" + errnoText(errno) + ")";
+      return false;
+    }
+    char c;
+    if (!probe.get(c)) {
+      error = path + ": empty file, not a PCD";
+      return false;
+    }
+  }
+
+  ScopedVerbosity silence(pcl::console::L_ALWAYS);
+  pcl::PCDReader reader;
+  pcl::PCLPointCloud2 header;
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  int version = 0, data_type = 0;
+  unsigned int data_idx = 0;
+  try {
+    if (reader.readHeader(path, header, origin, orientation, version, data_type, data_idx) < 0) {
+      error = path + ": not a valid PCD file (unreadable header)";
+      return false;
+    }
+  }
+  catch (const std::exception& e) {
+    error = path + ": not a valid PCD file (" + oneLine(e.what()) + ")";
+    return false;
+  }
+  catch (...) {
+    error = path + ": not a valid PCD file (unreadable header)";
+    return false;
+  }
+  const std::uint64_t n = pointCount(header);
+  if (!hasField(header, "x") || !hasField(header, "y") || !hasField(header, "z")) {
+    error = path + ": cloud has no x, y, z fields";
+    return false;
+  }
+  if (n == 0) {
+    error = path + ": empty cloud (0 points)";
+    return false;
+  }
+  if (header.point_step == 0) {
+    error = path + ": invalid PCD header (zero-size points)";
+    return false;
+  }
+  if (data_idx > file_size) {
+    error = path + ": truncated PCD file (no data section)";
+    return false;
+  }
+  const std::uint64_t available = file_size - data_idx;
+  // n <= file size first, so the products below cannot overflow (point_step < 2^32).
+  if (data_type == 0) {
+    // ASCII: every point needs at least one character and a separator.
+    if (n > available / 2 + 1) {
+      error = path + ": truncated PCD file (header says " + std::to_string(n) + " points, the file is too short)";
+      return false;
+    }
+    // PCL's ASCII reader accepts a last line with missing values (a file cut mid-line) and fills
+    // the rest with zeros: count the values of every data line here.
+    std::size_t values_per_point = 0;
+    for (const auto& f : header.fields)
+      values_per_point += std::max<std::uint32_t>(f.count, 1);
+    std::ifstream in(path, std::ios::binary);
+    in.seekg(static_cast<std::streamoff>(data_idx));
+    std::string line;
+    std::uint64_t lines = 0;
+    while (lines < n && std::getline(in, line)) {
+      std::size_t tokens = 0;
+      bool in_token = false;
+      for (char c : line) {
+        const bool sep = c == ' ' || c == '\t' || c == '\r';
+        if (!sep && !in_token)
+          ++tokens;
+        in_token = !sep;
+      }
+      if (tokens == 0)
+        continue; // PCL skips blank lines
+      if (tokens != values_per_point) {
+        error = path + ": corrupt or truncated PCD file (data line " + std::to_string(lines + 1) + " has " +
+                std::to_string(tokens) + " values, expected " + std::to_string(values_per_point) + ")";
+        return false;
+      }
+      ++lines;
+    }
+    if (lines < n) {
+      error = path + ": truncated PCD file (header says " + std::to_string(n) + " points, " +
+              std::to_string(lines) + " data lines present)";
+      return false;
+    }
+  }
+  else if (data_type == 1) {
+    if (n > available || n * header.point_step > available) {
+      error = path + ": truncated PCD file (header says " + std::to_string(n) + " points of " +
+              std::to_string(header.point_step) + " bytes, " + std::to_string(available) +
+              " bytes of data present)";
+      return false;
+    }
+  }
+  else if (data_type == 2) {
+    std::uint32_t sizes[2] = {0, 0};
+    std::ifstream in(path, std::ios::binary);
+    in.seekg(static_cast<std::streamoff>(data_idx));
+    if (available < 8 || !in.read(reinterpret_cast<char*>(sizes), 8)) {
+      error = path + ": truncated PCD file (compressed block header missing)";
+      return false;
+    }
+    const std::uint64_t compressed = sizes[0], uncompressed = sizes[1];
+    if (compressed + 8 > available) {
+      error = path + ": truncated PCD file (compressed block of " + std::to_string(compressed) + " bytes, " +
+              std::to_string(available - 8) + " present)";
+      return false;
+    }
+    if (n > uncompressed || uncompressed != n * header.point_step) {
+      error = path + ": corrupt PCD file (compressed block does not hold " + std::to_string(n) + " points)";
+      return false;
+    }
+  }
+  else {
+    error = path + ": unknown PCD data type";
+    return false;
+  }
+
+  pcl::PCLPointCloud2 cloud;
+  int rc = -1;
+  try {
+    rc = reader.read(path, cloud, origin, orientation, version);
+  }
+  catch (const std::bad_alloc&) {
+    error = path + ": out of memory while reading";
+    return false;
+  }
+  catch (const std::exception& e) {
+    error = path + ": corrupt PCD file (" + oneLine(e.what()) + ")";
+    return false;
+  }
+  catch (...) {
+    error = path + ": corrupt PCD file";
+    return false;
+  }
+  if (rc < 0) {
+    error = path + ": corrupt or truncated PCD file (PCL reader failed)";
+    return false;
+  }
+  std::string layout_error;
+  if (pointCount(cloud) == 0) {
+    error = path + ": empty cloud (0 points)";
+    return false;
+  }
+  if (!checkLayout(cloud, layout_error)) {
+    error = path + ": corrupt PCD file (" + layout_error + ")";
+    return false;
+  }
+  out = std::move(cloud);
+  return true;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Atomic output
+// ------------------------------------------------------------------------------------------------
+
+/** \brief Whether two paths name the same existing file (same device and inode), or the same
+ *  canonical path when the first does not exist yet. */
+inline bool
+sameFile(const std::string& a, const std::string& b)
+{
+  namespace fs = std::filesystem;
+  if (a.empty() || b.empty())
+    return false;
+  std::error_code ec;
+  if (fs::exists(a, ec) && fs::exists(b, ec)) {
+    const bool eq = fs::equivalent(a, b, ec);
+    return !ec && eq;
+  }
+  const fs::path ca = fs::weakly_canonical(a, ec);
+  if (ec)
+    return false;
+  const fs::path cb = fs::weakly_canonical(b, ec);
+  if (ec)
+    return false;
+  return ca == cb;
+}
+
+namespace detail {
+
+/** \brief Validate an output path and create a temporary file beside it. */
+inline bool
+makeTemporaryBeside(const std::string& path,
+                    const std::vector<std::string>& inputs,
+                    std::string& tmp_path,
+                    std::string& error)
+{
+  namespace fs = std::filesystem;
+  if (path.empty()) {
+    error = "empty output path";
+    return false;
+  }
+  for (const auto& in : inputs)
+    if (sameFile(path, in)) {
+      error = path + ": output is the same file as input " + in + "; refusing to overwrite the input";
+      return false;
+    }
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) {
+    error = path + ": output is an existing directory";
+    return false;
+  }
+  fs::path dir = fs::path(path).parent_path();
+  if (dir.empty())
+    dir = ".";
+  if (!fs::exists(dir, ec)) {
+    error = path + ": output directory " + dir.string() + " does not exist";
+    return false;
+  }
+  if (!fs::is_directory(dir, ec)) {
+    error = path + ": " + dir.string() + " is not a directory";
+    return false;
+  }
+  // Same directory as the destination, so rename() is atomic (same file system). Hidden name so
+  // that a crashed run's leftover does not look like an output.
+  std::string tmpl = (dir / ("." + fs::path(path).filename().string() + ".tmpXXXXXX")).string();
+  std::vector<char> buf(tmpl.begin(), tmpl.end());
+  buf.push_back('\0');
+  const int fd = ::mkstemp(buf.data());
+  if (fd < 0) {
+    error = path + ": cannot write to directory " + dir.string() + " (" + errnoText(errno) + ")";
+    return false;
+  }
+  // mkstemp creates mode 0600; give the output the permissions a plain create would (0666 & ~umask).
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  (void)::fchmod(fd, 0666 & ~mask);
+  ::close(fd);
+  tmp_path = buf.data();
+  return true;
+}
+
+/** \brief Rename the finished temporary over the destination, or remove it. */
+inline bool
+commitTemporary(const std::string& tmp_path, const std::string& path, std::string& error)
+{
+  // Flush the data to disk before the rename, so a crash cannot leave an empty destination.
+  const int fd = ::open(tmp_path.c_str(), O_RDONLY);
+  if (fd >= 0) {
+    (void)::fsync(fd);
+    ::close(fd);
+  }
+  if (std::rename(tmp_path.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    std::remove(tmp_path.c_str());
+    error = path + ": cannot replace the output file (" + errnoText(err) + ")";
+    return false;
+  }
+  return true;
+}
+
+} // namespace detail
+
+/** \brief Write a PCD file atomically.
+ *
+ * The cloud is written to a temporary file in the destination's directory and renamed over the
+ * destination only when writing succeeded: on failure nothing is left behind and an existing
+ * output is untouched.
+ * \param[in] path destination
+ * \param[in] cloud the cloud (its layout is validated first)
+ * \param[in] ascii true: ASCII PCD (9 significant digits for float fields' round trip, 17 when the
+ *            cloud has double fields); false: binary compressed (the default of every tool)
+ * \param[in] inputs input files of the tool; an output that is the same file is refused
+ * \param[out] error one-line reason on failure
+ */
+inline bool
+saveCloudAtomic(const std::string& path,
+                const pcl::PCLPointCloud2& cloud,
+                bool ascii,
+                const std::vector<std::string>& inputs,
+                std::string& error)
+{
+  if (!checkLayout(cloud, error)) {
+    error = path + ": not written, " + error;
+    return false;
+  }
+  std::string tmp;
+  if (!detail::makeTemporaryBeside(path, inputs, tmp, error))
+    return false;
+  int rc = -1;
+  {
+    ScopedVerbosity silence(pcl::console::L_ALWAYS);
+    try {
+      pcl::PCDWriter writer;
+      if (ascii) {
+        bool has_double = false;
+        for (const auto& f : cloud.fields)
+          has_double = has_double || f.datatype == pcl::PCLPointField::FLOAT64;
+        rc = writer.writeASCII(tmp, cloud, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity(),
+                               has_double ? 17 : 9);
+      }
+      else
+        rc = writer.writeBinaryCompressed(tmp, cloud, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity());
+    }
+    catch (const std::exception& e) {
+      error = path + ": write failed (" + oneLine(e.what()) + ")";
+      rc = -2;
+    }
+    catch (...) {
+      rc = -2;
+    }
+  }
+  if (rc != 0) {
+    std::remove(tmp.c_str());
+    if (rc != -2 || error.empty())
+      error = path + ": write failed (PCL writer error; disk full or not writable?)";
+    return false;
+  }
+  return detail::commitTemporary(tmp, path, error);
+}
+
+/** \brief saveCloudAtomic() with a single input path ("" = none). */
+inline bool
+saveCloudAtomic(const std::string& path,
+                const pcl::PCLPointCloud2& cloud,
+                bool ascii,
+                const std::string& input_path,
+                std::string& error)
+{
+  std::vector<std::string> inputs;
+  if (!input_path.empty())
+    inputs.push_back(input_path);
+  return saveCloudAtomic(path, cloud, ascii, inputs, error);
+}
+
+/** \brief Write any file (text, matrix, ...) atomically, like saveCloudAtomic().
+ *
+ * \param[in] path destination
+ * \param[in] writer called once with a stream on the temporary file; returns false to abort (the
+ *            destination is then untouched). A stream failure also aborts.
+ * \param[in] inputs input files of the tool; an output that is the same file is refused
+ * \param[out] error one-line reason on failure
+ */
+inline bool
+writeFileAtomic(const std::string& path,
+                const std::function<bool(std::ostream&)>& writer,
+                const std::vector<std::string>& inputs,
+                std::string& error)
+{
+  std::string tmp;
+  if (!detail::makeTemporaryBeside(path, inputs, tmp, error))
+    return false;
+  bool ok = false;
+  {
+    std::ofstream os(tmp, std::ios::binary | std::ios::trunc);
+    if (os) {
+      try {
+        ok = writer(os);
+      }
+      catch (const std::exception& e) {
+        error = path + ": write failed (" + oneLine(e.what()) + ")";
+      }
+      os.flush();
+      if (ok && !os) {
+        ok = false;
+        error = path + ": write failed (disk full or not writable?)";
+      }
+      os.close();
+      if (ok && os.fail()) {
+        ok = false;
+        error = path + ": write failed on close";
+      }
+    }
+    else
+      error = path + ": cannot open temporary file " + tmp;
+  }
+  if (!ok) {
+    std::remove(tmp.c_str());
+    if (error.empty())
+      error = path + ": not written (writer reported failure)";
+    return false;
+  }
+  return detail::commitTemporary(tmp, path, error);
+}
+
+/** \brief writeFileAtomic() with a single input path ("" = none). */
+inline bool
+writeFileAtomic(const std::string& path,
+                const std::function<bool(std::ostream&)>& writer,
+                const std::string& input_path,
+                std::string& error)
+{
+  std::vector<std::string> inputs;
+  if (!input_path.empty())
+    inputs.push_back(input_path);
+  return writeFileAtomic(path, writer, inputs, error);
+}
+
+// ------------------------------------------------------------------------------------------------
+// Progress and timing (stderr, so stdout stays free for data a tool may print)
+// ------------------------------------------------------------------------------------------------
+
+/** \brief Rate-limited progress of one long stage: "[stage] 37% 4.2 s" on stderr.
+ *
+ * update() may be called from many threads and as often as wanted: it prints at most every
+ * `interval_s` seconds (default 0.3 s, a few lines per second at most) and never blocks (a thread
+ * that finds another one printing skips). Nothing is printed when quiet. Construct one per stage.
+ */
+class Progress
+{
+public:
+  /** \param[in] stage name printed in brackets
+   *  \param[in] total the amount of work that is 100 % (> 0)
+   *  \param[in] quiet print nothing
+   *  \param[in] interval_s minimal seconds between two lines */
+  Progress(std::string stage, double total, bool quiet, double interval_s = 0.3)
+  : stage_(std::move(stage))
+  , total_(total > 0 ? total : 1.0)
+  , quiet_(quiet)
+  , interval_(interval_s)
+  , start_(Clock::now())
+  , last_(start_)
+  {}
+
+  /** \brief Report that `done` of `total` is finished. */
+  void
+  update(double done)
+  {
+    if (quiet_)
+      return;
+    std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
+    if (!lock.owns_lock())
+      return;
+    const Clock::time_point now = Clock::now();
+    if (std::chrono::duration<double>(now - last_).count() < interval_)
+      return;
+    last_ = now;
+    print(done, now);
+  }
+
+  /** \brief Print the final 100 % line (once), unless quiet. */
+  void
+  finish()
+  {
+    if (quiet_ || finished_)
+      return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    finished_ = true;
+    print(total_, Clock::now());
+  }
+
+  /** \brief A callback for library code that reports a fraction in [0, 1]. */
+  std::function<void(double)>
+  callback()
+  {
+    return [this](double fraction) { update(fraction * total_); };
+  }
+
+  /** \brief Seconds since construction. */
+  double
+  elapsed() const
+  {
+    return std::chrono::duration<double>(Clock::now() - start_).count();
+  }
+
+private:
+  using Clock = std::chrono::steady_clock;
+  void
+  print(double done, Clock::time_point now)
+  {
+    double pct = 100.0 * done / total_;
+    pct = std::min(100.0, std::max(0.0, pct));
+    std::fprintf(stderr, "[%s] %.0f%% %.1f s\n", stage_.c_str(), pct,
+                 std::chrono::duration<double>(now - start_).count());
+    std::fflush(stderr);
+  }
+
+  std::string stage_;
+  double total_;
+  bool quiet_;
+  double interval_;
+  Clock::time_point start_, last_;
+  std::mutex mutex_;
+  bool finished_ = false;
+};
+
+/** \brief Times consecutive stages and prints "stage: 1.234 s" for each on stderr (unless quiet).
+ *
+ * \code
+ * StageTimer timer(opts.quiet);
+ * timer.start("load");  ...  timer.start("areas");  ...  timer.stop();
+ * \endcode
+ * start() ends the running stage (if any) and begins a new one; stop() ends it.
+ */
+class StageTimer
+{
+public:
+  explicit StageTimer(bool quiet) : quiet_(quiet) {}
+  ~StageTimer() { stop(); }
+  StageTimer(const StageTimer&) = delete;
+  StageTimer&
+  operator=(const StageTimer&) = delete;
+
+  /** \brief End the running stage and start a new one called `stage`. */
+  void
+  start(const std::string& stage)
+  {
+    stop();
+    stage_ = stage;
+    running_ = true;
+    tic_.tic();
+  }
+
+  /** \brief End the running stage; returns its seconds (0 if none was running). */
+  double
+  stop()
+  {
+    if (!running_)
+      return 0.0;
+    running_ = false;
+    const double s = tic_.toc() / 1000.0;
+    total_ += s;
+    if (!quiet_) {
+      std::fprintf(stderr, "%s: %.3f s\n", stage_.c_str(), s);
+      std::fflush(stderr);
+    }
+    return s;
+  }
+
+  /** \brief Seconds of all finished stages. */
+  double
+  total() const
+  {
+    return total_;
+  }
+
+private:
+  bool quiet_;
+  bool running_ = false;
+  std::string stage_;
+  pcl::console::TicToc tic_;
+  double total_ = 0.0;
+};
+
+} // namespace tools
+} // namespace pcl_pbmh
