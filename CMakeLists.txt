@@ -1,5 +1,8 @@
 cmake_minimum_required(VERSION 3.25)
-project(pcl_pbmh VERSION 0.1.0 LANGUAGES CXX
+# C is enabled only for Debian 12's VTK 9.1 package (pulled in by pcl_io): its exported VTK::mpi
+# names MPI::MPI_C, which FindMPI defines only when C is enabled; without it generation fails with
+# "The link interface of target VTK::mpi contains: MPI::MPI_C but the target was not found".
+project(pcl_pbmh VERSION 0.1.0 LANGUAGES C CXX
         DESCRIPTION "Point-Based Manifold Harmonics for the Point Cloud Library")
 
 # Conventions (so adding a unit never needs an edit here):
@@ -20,6 +23,10 @@ option(PCL_PBMH_BUILD_TESTS "Build the test suite" ON)
 option(PCL_PBMH_BUILD_TOOLS "Build the command-line tools" ON)
 option(PCL_PBMH_BUILD_BENCHMARKS "Build the benchmark programs" ON)
 option(PCL_PBMH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# A shared library by default: consumers then never see the private CHOLMOD link. A static
+# build (-DBUILD_SHARED_LIBS=OFF) also works; its exported link line then names CHOLMOD and
+# suitesparseconfig by absolute path (the Debian location), see cmake/pcl_pbmhConfig.cmake.in.
+option(BUILD_SHARED_LIBS "Build pcl_pbmh as a shared library" ON)
 
 # No -march here on purpose: Eigen code compiled with other SIMD flags than PCL's own build
 # breaks alignment assumptions across the library boundary (see docs/GUIDE notes).
@@ -43,6 +50,12 @@ find_library(SUITESPARSE_CONFIG_LIBRARY suitesparseconfig REQUIRED)
 
 set(PCL_PBMH_PCL_LIBS pcl_common pcl_io pcl_search pcl_kdtree pcl_features)
 
+# Install layout. Needed before the targets: CMAKE_INSTALL_INCLUDEDIR is expanded into the
+# INSTALL_INTERFACE include directory below. Installed tools find the installed library
+# through a relative RPATH, so an install to any prefix runs without LD_LIBRARY_PATH.
+include(GNUInstallDirs)
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+
 file(GLOB PCL_PBMH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(pcl_pbmh ${PCL_PBMH_SOURCES})
 add_library(pcl_pbmh::pcl_pbmh ALIAS pcl_pbmh)
@@ -56,9 +69,9 @@ target_link_libraries(pcl_pbmh
   PUBLIC ${PCL_PBMH_PCL_LIBS} Eigen3::Eigen Spectra::Spectra OpenMP::OpenMP_CXX
   PRIVATE ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY})
 target_compile_options(pcl_pbmh PRIVATE -Wall -Wextra)
+# The public headers are C++17: consumers of the installed package get it through the target.
+target_compile_features(pcl_pbmh PUBLIC cxx_std_17)
 set_target_properties(pcl_pbmh PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
-
-include(GNUInstallDirs)
 
 if(PCL_PBMH_BUILD_TOOLS)
   file(GLOB PCL_PBMH_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/pcl_pbmh_*.cpp)
@@ -87,6 +100,38 @@ if(PCL_PBMH_BUILD_BENCHMARKS)
     target_compile_options(${bench_name} PRIVATE -Wall -Wextra)
   endforeach()
 endif()
+
+# ---- install / export: find_package(pcl_pbmh) + target_link_libraries(x pcl_pbmh::pcl_pbmh) ----
+include(CMakePackageConfigHelpers)
+set(PCL_PBMH_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/pcl_pbmh)
+set_target_properties(pcl_pbmh PROPERTIES EXPORT_NAME pcl_pbmh)
+install(TARGETS pcl_pbmh EXPORT pcl_pbmhTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Headers including impl/*.hpp, so custom point types work with PCL_NO_PRECOMPILE.
+install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/pcl_pbmh
+  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+  FILES_MATCHING PATTERN "*.h" PATTERN "*.hpp")
+install(EXPORT pcl_pbmhTargets
+  NAMESPACE pcl_pbmh::
+  FILE pcl_pbmhTargets.cmake
+  DESTINATION ${PCL_PBMH_INSTALL_CMAKEDIR})
+configure_package_config_file(
+  ${CMAKE_CURRENT_SOURCE_DIR}/cmake/pcl_pbmhConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/pcl_pbmhConfig.cmake
+  INSTALL_DESTINATION ${PCL_PBMH_INSTALL_CMAKEDIR}
+  PATH_VARS CMAKE_INSTALL_INCLUDEDIR CMAKE_INSTALL_BINDIR)
+write_basic_package_version_file(
+  ${CMAKE_CURRENT_BINARY_DIR}/pcl_pbmhConfigVersion.cmake
+  VERSION ${PROJECT_VERSION}
+  COMPATIBILITY SameMajorVersion)
+install(FILES
+  ${CMAKE_CURRENT_BINARY_DIR}/pcl_pbmhConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/pcl_pbmhConfigVersion.cmake
+  DESTINATION ${PCL_PBMH_INSTALL_CMAKEDIR})
+install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/package.xml
+  DESTINATION ${CMAKE_INSTALL_DATADIR}/pcl_pbmh)
 
 if(PCL_PBMH_BUILD_TESTS)
   enable_testing()

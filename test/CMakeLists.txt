@@ -13,3 +13,27 @@ foreach(test_source ${PCL_PBMH_TEST_SOURCES})
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
     PROPERTIES ENVIRONMENT "PCL_PBMH_TOOL_DIR=${CMAKE_BINARY_DIR};PCL_PBMH_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endforeach()
+
+# ---- package checks (ctest scripts, not GoogleTest) ----
+# package.xml: well-formed REP 149 format 3 and the same version as project(VERSION).
+find_program(PCL_PBMH_XMLLINT xmllint DOC "xmllint (Debian libxml2-utils) for the package.xml test")
+set(PCL_PBMH_PACKAGE_XML_ARGS
+  -DXMLLINT=${PCL_PBMH_XMLLINT} -DPACKAGE_XML=${PROJECT_SOURCE_DIR}/package.xml
+  -DEXPECTED_NAME=${PROJECT_NAME} -DEXPECTED_VERSION=${PROJECT_VERSION})
+add_test(NAME package.xml_well_formed
+  COMMAND ${CMAKE_COMMAND} ${PCL_PBMH_PACKAGE_XML_ARGS}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/check_package_xml.cmake)
+add_test(NAME package.xml_checker_rejects_broken_files
+  COMMAND ${CMAKE_COMMAND} ${PCL_PBMH_PACKAGE_XML_ARGS}
+          -DSELFTEST_DIR=${CMAKE_CURRENT_BINARY_DIR}/package_xml_selftest
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/check_package_xml.cmake)
+
+# Install into a scratch prefix, then find_package + build + run test/downstream/ against it.
+# Needs the whole project built first (cmake --install installs every target).
+add_test(NAME package.downstream_find_package
+  COMMAND ${CMAKE_COMMAND}
+          -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/downstream -DGENERATOR=${CMAKE_GENERATOR}
+          -DCXX_COMPILER=${CMAKE_CXX_COMPILER} -DCONFIG=$<CONFIG>
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/downstream/run_downstream_test.cmake)
+set_tests_properties(package.downstream_find_package PROPERTIES TIMEOUT 900)
