@@ -1,0 +1,104 @@
+#!/usr/bin/env bash
+# Quick start, command 1: install missing Debian packages, build the tools (Release) and run the
+# main job on the default input: compute the manifold harmonic bases of a point cloud and write a
+# PCD whose basis fields h0, h1, ... pcl_viewer can colour by; render PNGs if the render tool is
+# built. Every required stage that fails stops the script with a non-zero exit code.
+# Run from anywhere; as root on a fresh Debian 12 (see scripts/install_deps.sh).
+#
+# Environment: PCL_PBMH_BUILD_DIR (default: build), PCL_PBMH_JOBS (default: nproc),
+#              PCL_PBMH_OUT_DIR (default: out), PCL_PBMH_SKIP_DEPS=1 to skip the package step.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+build_dir="${PCL_PBMH_BUILD_DIR:-build}"
+jobs="${PCL_PBMH_JOBS:-$(nproc)}"
+out_dir="${PCL_PBMH_OUT_DIR:-out}"
+num_bases=100        # eigenpairs computed
+shown_fields=16      # h0 .. h15 written to the PCD (what pcl_viewer reaches by keys)
+
+die() {
+  echo "[quickstart_demo] FAILED: $*" >&2
+  exit 1
+}
+have_tool() { [[ -f "tools/$1.cpp" ]]; }
+run_stage() { # run_stage NAME COMMAND...: run a required stage, fail loudly
+  local name="$1"
+  shift
+  echo "[quickstart_demo] ${name}: $*"
+  "$@" || die "stage '${name}' exited with status $?"
+}
+
+bash scripts/install_deps.sh
+
+# ---- build only the tools the demo runs ----
+targets=()
+for t in pcl_pbmh_generate pcl_pbmh_harmonics pcl_pbmh_filter pcl_pbmh_render; do
+  if have_tool "$t"; then targets+=("$t"); fi
+done
+have_tool pcl_pbmh_harmonics ||
+  die "tools/pcl_pbmh_harmonics.cpp does not exist yet (TODO: the harmonics tool is being written)"
+run_stage configure cmake -S . -B "${build_dir}" -DCMAKE_BUILD_TYPE=Release
+run_stage build cmake --build "${build_dir}" --parallel "${jobs}" --target "${targets[@]}"
+bin="${build_dir}"
+mkdir -p "${out_dir}"
+
+# ---- input: the bundled cloud if there is one, else a generated default cloud ----
+input="${out_dir}/demo_input.pcd"
+if [[ -f data/demo_input.pcd ]]; then
+  cp data/demo_input.pcd "${input}"
+  echo "[quickstart_demo] input: bundled data/demo_input.pcd"
+elif have_tool pcl_pbmh_generate; then
+  # TODO(main engineer): confirm pcl_pbmh_generate's CLI and pick the demo shape / size here
+  # (the default shape of the tool is used as is).
+  run_stage generate "${bin}/pcl_pbmh_generate" "${input}"
+else
+  die "no demo input: neither data/demo_input.pcd nor tools/pcl_pbmh_generate.cpp exists (TODO)"
+fi
+[[ -s "${input}" ]] || die "the input ${input} was not written"
+
+# ---- the main job: manifold harmonic bases ----
+result="${out_dir}/demo_harmonics.pcd"
+rm -f "${result}"
+run_stage harmonics "${bin}/pcl_pbmh_harmonics" "${input}" "${result}" -n "${num_bases}"
+[[ -s "${result}" ]] || die "pcl_pbmh_harmonics did not write ${result}"
+# The PCD header is text even for binary files: check the basis fields are there.
+fields_line="$(head -c 4096 "${result}" | tr -d '\r' | grep -a -m1 '^FIELDS' || true)"
+for ((i = 0; i < shown_fields; ++i)); do
+  [[ " ${fields_line} " == *" h${i} "* ]] || die "${result} has no field h${i} (FIELDS: ${fields_line})"
+done
+echo "[quickstart_demo] ${result}: ${fields_line}"
+
+# ---- optional stages ----
+# TODO(main engineer): spectral filtering of x, y, z with pcl_pbmh_filter (paper section 5.4),
+# once its command line is settled, e.g. writing ${out_dir}/demo_filtered.pcd.
+if have_tool pcl_pbmh_filter; then
+  echo "[quickstart_demo] filter: TODO (pcl_pbmh_filter exists; its demo call is not wired in yet)"
+fi
+
+pngs=()
+if have_tool pcl_pbmh_render; then
+  render=("${bin}/pcl_pbmh_render")
+  if [[ -z "${DISPLAY:-}" ]]; then
+    render=(xvfb-run -a -s "-screen 0 1280x1024x24" "${render[@]}")
+  fi
+  for field in h1 h2 h3 h6; do
+    png="${out_dir}/demo_${field}.png"
+    run_stage "render ${field}" "${render[@]}" "${result}" "${png}" -field "${field}" -quiet
+    [[ -s "${png}" ]] || die "pcl_pbmh_render did not write ${png}"
+    pngs+=("${png}")
+  done
+else
+  echo "[quickstart_demo] render: skipped (tools/pcl_pbmh_render.cpp does not exist yet)"
+fi
+
+cat <<MSG
+
+[quickstart_demo] done.
+  result : ${result}   (input fields + manifold harmonic bases h0 .. h$((shown_fields - 1)))
+  images : ${pngs[*]:-(none)}
+Look at the bases interactively (needs a display):
+  pcl_viewer ${result}
+then press the number keys (1..9, 0, then Ctrl+digit) to switch the colouring between fields,
+one handler per field in file order; the h* fields come after the input's own fields
+(h0 is constant; h1, h2, ... oscillate more and more).
+MSG
