@@ -7,6 +7,7 @@
 #include <Eigen/SparseCore>
 
 #include <string>
+#include <vector>
 
 namespace pcl_pbmh {
 
@@ -68,6 +69,15 @@ struct LaplaceOperator
   Eigen::VectorXd mass;                  ///< diagonal of M, N, > 0 (units: area for PB-MHB)
   OperatorParameters parameters;
   bool symmetric = true;                 ///< S is exactly (bitwise) symmetric
+  /// Cloud index of each operator row (size N). Non-finite input points have no row, so N can be
+  /// smaller than the cloud; empty means the identity (row i is point i).
+  std::vector<int> point_indices;
+  /// Number of points of the cloud the rows refer to (>= N).
+  int cloud_size = 0;
+  /// Geometry the operator was built on (3 x N, input units; empty if not recorded). Kept so that
+  /// derived quantities (e.g. the t-extrapolated eigenvalues) can re-assemble the operator.
+  Eigen::Matrix3Xd points;
+  Eigen::Matrix3Xd normals; ///< unit normals, 3 x N (any orientation)
 
   /// Number of points.
   Eigen::Index

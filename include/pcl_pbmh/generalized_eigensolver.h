@@ -1,0 +1,86 @@
+/*
+ * pcl_pbmh: smallest eigenpairs of S h = lambda M h for a sparse symmetric PSD S and diagonal M > 0.
+ */
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+#include <cstddef>
+#include <string>
+
+namespace pcl_pbmh {
+
+/** \brief Sparse factorisation used for the shift-invert operator (S - sigma M)^-1. */
+enum class Factorization {
+  kCholmodSupernodal, ///< CHOLMOD supernodal LL^T (SuiteSparse), fastest on large clouds
+  kEigenSimplicial,   ///< Eigen's SimplicialLDLT (no external dependency, slower fill-in handling)
+};
+
+/** \brief Options of the eigen solver. */
+struct EigenSolverOptions
+{
+  Factorization factorization = Factorization::kCholmodSupernodal;
+  /// Relative accuracy of the Ritz values (Spectra's tol).
+  double tolerance = 1e-10;
+  /// Maximum restarts per band.
+  int max_iterations = 1000;
+  /// Eigenpairs computed per Lanczos run; larger n is solved band by band with deflation.
+  int band_size = 200;
+  /// Problems with at most this many rows are solved densely (exact, and handles n close to N).
+  int dense_limit = 1500;
+  /// Refuse to run when the estimated peak memory exceeds this many bytes (0 = no limit).
+  std::size_t memory_limit_bytes = 0;
+  /// Optional progress callback (fraction in [0,1], stage name); may be empty.
+  void (*progress)(double fraction, const char* stage, void* user) = nullptr;
+  void* progress_user = nullptr;
+};
+
+/** \brief Result of solveSmallestEigenpairs(). */
+struct EigenSolverResult
+{
+  Eigen::VectorXd eigenvalues; ///< n ascending values (round-off below 0 clamped to 0)
+  Eigen::MatrixXd vectors;     ///< N x n, M-orthonormal, sign rule: largest |entry| positive
+  double shift = 0.0;          ///< shift sigma used (< 0), 1 / squared input units
+  int lanczos_runs = 0;        ///< number of shift-invert Lanczos runs (0: dense solve)
+  int operations = 0;          ///< number of solves with the factorisation
+  double factorization_seconds = 0.0;
+  double iteration_seconds = 0.0;
+  std::size_t factor_nonzeros = 0;
+};
+
+/** \brief Smallest n eigenpairs of S h = lambda M h.
+ *
+ * Shift-invert Lanczos (Spectra::SymGEigsShiftSolver) on (S - sigma M)^-1 M with a strictly
+ * negative shift sigma scaled to the problem: sigma = -0.01 * (mean diagonal of S / mean mass) /
+ * N, a small fraction of the typical lowest eigenvalue, far from 0 (a shift of exactly 0 makes the
+ * singular S "factorise" and returns silently wrong pairs). S - sigma M is then positive definite,
+ * so a Cholesky factorisation applies. n larger than band_size is computed band by band: later
+ * bands deflate the converged vectors (M-orthogonal projection), reusing the same factorisation.
+ *
+ * \param[in] stiffness S, N x N, symmetric positive semidefinite (only the full matrix is read)
+ * \param[in] mass diagonal of M, N entries > 0
+ * \param[in] n number of eigenpairs, 1 <= n <= N
+ * \param[out] result eigenpairs
+ * \param[out] error one-line reason on failure (bad sizes, memory estimate over the limit,
+ *                   factorisation failure, no convergence)
+ * \return true on success
+ */
+bool
+solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eigen::VectorXd& mass, int n,
+                        const EigenSolverOptions& options, EigenSolverResult& result, std::string& error);
+
+/** \brief Estimated peak bytes of solveSmallestEigenpairs() for N rows, nnz stored entries of S
+ *  and n eigenpairs (Krylov basis, result, and a fill-in estimate of the factor). */
+std::size_t
+estimateEigenSolverBytes(Eigen::Index rows, Eigen::Index nonzeros, int n, const EigenSolverOptions& options);
+
+/** \brief Number of connected components of the graph of S's off-diagonal nonzeros. */
+int
+countConnectedComponents(const Eigen::SparseMatrix<double>& stiffness);
+
+/** \brief Apply the sign rule: flip each column so its entry of largest magnitude is positive. */
+void
+normalizeEigenvectorSigns(Eigen::MatrixXd& vectors);
+
+} // namespace pcl_pbmh

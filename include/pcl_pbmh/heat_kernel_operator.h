@@ -1,0 +1,101 @@
+/*
+ * pcl_pbmh: assembly of the PB-MHB heat-kernel operator (paper eq. 3.5-3.7) and the rule that
+ * chooses its heat time t and cutoff delta from the cloud itself.
+ */
+#pragma once
+
+#include <pcl_pbmh/laplace_operator.h>
+
+#include <Eigen/Core>
+
+#include <string>
+#include <vector>
+
+namespace pcl_pbmh {
+
+/** \brief How pairs of points within delta are coupled. */
+enum class SheetCoupling {
+  /// The paper's Euclidean delta-ball: every pair within delta is coupled.
+  kEuclideanBall,
+  /// Couple i and j only if the chord d = p_j - p_i lies close to both tangent planes, as it does on
+  /// one smooth sheet: max(|n_i . d|, |n_j . d|) <= |d|^2 / (2 delta) + |d| sin(5 deg). A sheet of
+  /// curvature radius R >= delta always passes (n . d = |d|^2 / 2R); the sin(5 deg) term absorbs
+  /// normal-estimation error. Pairs across a gap wider than about 0.6 delta (two sides of a thin
+  /// part, nested shells, close tubes) are never coupled. Narrower gaps cannot be told apart from
+  /// curvature by a local test: sample such parts more densely.
+  kNormalConsistent,
+};
+
+/** \brief Options for the heat time t and the cutoff radius delta (all lengths in input units). */
+struct HeatKernelOptions
+{
+  ParameterRule rule = ParameterRule::kAutomatic;
+  /// kRelativeToSpacing: t = t_factor * h^2.
+  double t_factor = 0.5;
+  /// kExplicit: t in squared input units; delta in input units (0 = cutoff_factor * sqrt(t)).
+  double t = 0.0;
+  double delta = 0.0;
+  /// delta = cutoff_factor * sqrt(t) for the automatic and relative rules. At 6, the truncated
+  /// kernel keeps all but 0.12 % of its second moment, which cutoff_correction then restores.
+  double cutoff_factor = 6.0;
+  /// Scale the kernel by 1 / (1 - e^-u (1 + u)), u = delta^2 / 4t, so the truncated kernel has the
+  /// untruncated second moment (exact for quadratic fields in flat space).
+  bool correct_cutoff = true;
+  /// kPaper: t = eps^(1 / (2 + xi)) with eps the sampling density (largest sampling radius) and
+  /// delta = 10 eps, as in the paper's section 3.3. Not scale invariant.
+  double paper_xi = 0.1;
+  double paper_epsilon = 0.0; ///< 0 = estimate as the largest cell radius (or 0.75 h if unknown)
+  SheetCoupling coupling = SheetCoupling::kNormalConsistent;
+  /// Automatic rule: candidates t = c h^2, c = 0.5 * sqrt(2)^k, k = 0..6 (0.5 ... 4); the first
+  /// whose kernel moments pass `moment_tolerance` is used.
+  double moment_tolerance = 0.01;
+  /// Automatic rule: number of points on which the moments are measured (deterministic stride).
+  int moment_samples = 2000;
+};
+
+/** \brief Record of how the automatic rule decided (one entry per candidate tried). */
+struct HeatTimeSelection
+{
+  std::vector<double> factors;      ///< candidate c (t = c h^2)
+  std::vector<double> moment_error; ///< median over the samples of the moment error at c
+  double chosen_factor = 0.0;
+  bool converged = true; ///< false if no candidate passed (the largest is used)
+};
+
+/** \brief Sampling spacing h = sqrt(median cell area) (robust to a few huge or tiny cells). */
+double
+spacingFromAreas(const Eigen::VectorXd& areas);
+
+/** \brief Choose t (and delta) for a cloud. Points 3 x N, areas N (> 0), h from spacingFromAreas.
+ *
+ * Automatic rule: for each candidate t, on up to `moment_samples` points, measure the discrete
+ * kernel mass m0 = sum_j A_j G_t(p_i, p_j) and normalised second moment
+ * m2 = sum_j A_j |p_i - p_j|^2 G_t(p_i, p_j) / 4t (G_t = exp(-r^2/4t) / 4 pi t, self included,
+ * truncated at delta), whose continuous values on a smooth surface are 1 and 1 (minus the known
+ * truncation loss). The error of a point is max(|m0 - 1|, |m2 - 1|) (truncation-compensated);
+ * the smallest t whose median error is within `moment_tolerance` wins. The median ignores boundary
+ * points, whose kernels are cut by the boundary whatever t is. Scale, rotation and translation
+ * invariant: everything is measured in units of h.
+ */
+void
+selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& areas, double spacing,
+                           double paper_epsilon, const HeatKernelOptions& options, OperatorParameters& parameters,
+                           HeatTimeSelection* selection = nullptr);
+
+/** \brief Assemble the PB-MHB operator S = -Q, M = B = diag(A) (paper eq. 3.5-3.7):
+ *  Q_ij = kappa A_i A_j exp(-|p_i - p_j|^2 / 4t) / (4 pi t^2) for coupled pairs within delta,
+ *  Q_ii = -sum_j Q_ij, kappa = parameters.cutoff_correction.
+ * \param[in] points 3 x N (finite)
+ * \param[in] normals 3 x N unit normals (any orientation); only read for kNormalConsistent
+ * \param[in] areas N cell areas > 0
+ * \param[in] parameters t, delta, ... (from selectHeatKernelParameters)
+ * \param[in] coupling pair rule
+ * \param[in] num_threads 0 = all cores; the result is bit-identical for any count
+ * \return the operator; S is bitwise symmetric with exact zero row sums up to round-off
+ */
+LaplaceOperator
+assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
+                           const Eigen::VectorXd& areas, const OperatorParameters& parameters,
+                           SheetCoupling coupling, unsigned int num_threads = 0);
+
+} // namespace pcl_pbmh

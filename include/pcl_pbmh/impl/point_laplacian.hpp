@@ -1,0 +1,180 @@
+/*
+ * pcl_pbmh: PointLaplacian implementation (see point_laplacian.h).
+ */
+#pragma once
+
+#include <pcl_pbmh/comparison_operators.h>
+#include <pcl_pbmh/point_laplacian.h>
+#include <pcl_pbmh/radius_graph.h>
+#include <pcl_pbmh/voronoi_area.h>
+
+#include <pcl/common/point_tests.h>
+#include <pcl/console/print.h>
+
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <sstream>
+
+namespace pcl_pbmh {
+
+template <typename PointInT, typename PointNT>
+bool
+PointLaplacian<PointInT, PointNT>::fail(const std::string& message)
+{
+  last_error_ = message;
+  PCL_ERROR("[pcl_pbmh::PointLaplacian::compute] %s\n", message.c_str());
+  this->deinitCompute();
+  return false;
+}
+
+template <typename PointInT, typename PointNT>
+bool
+PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
+{
+  using Clock = std::chrono::steady_clock;
+  op = LaplaceOperator();
+  last_error_.clear();
+  status_counts_.fill(0);
+  stage_seconds_ = {{0.0, 0.0, 0.0}};
+  if (!input_)
+    return fail("no input cloud was given");
+  if (!this->initCompute())
+    return fail("invalid input cloud or indices");
+  const std::size_t cloud_size = input_->size();
+  if (!fake_indices_ && indices_->size() != cloud_size)
+    return fail("the operator is global: index subsets are not supported (filter the cloud first)");
+  if (cloud_size == 0)
+    return fail("input cloud is empty");
+  if (normals_ && normals_->size() != cloud_size)
+    return fail("normals cloud has " + std::to_string(normals_->size()) + " points, input has " +
+                std::to_string(cloud_size));
+  if (areas_ && areas_->size() != cloud_size)
+    return fail("areas cloud has " + std::to_string(areas_->size()) + " points, input has " +
+                std::to_string(cloud_size));
+
+  try {
+    auto start = Clock::now();
+    // Stage 1: areas and normals.
+    pcl::PointCloud<pcl::Normal>::ConstPtr estimated_normals;
+    if (areas_) {
+      used_areas_ = areas_;
+    }
+    else {
+      VoronoiAreaEstimation<PointInT, PointNT, PointVoronoiArea> estimator;
+      estimator.setInputCloud(input_);
+      if (normals_)
+        estimator.setInputNormals(normals_);
+      if (tree_)
+        estimator.setSearchMethod(tree_);
+      estimator.setNumberOfThreads(threads_);
+      AreaCloud::Ptr areas(new AreaCloud);
+      estimator.compute(*areas);
+      if (areas->size() != cloud_size)
+        return fail("Voronoi area estimation failed");
+      status_counts_ = estimator.getStatusCounts();
+      estimated_normals = estimator.getNormals();
+      used_areas_ = areas;
+    }
+
+    // Rows: the finite points (with a finite normal where one is needed).
+    std::vector<int> rows;
+    rows.reserve(cloud_size);
+    for (std::size_t i = 0; i < cloud_size; ++i)
+      if (pcl::isFinite((*input_)[i]))
+        rows.push_back(static_cast<int>(i));
+    const Eigen::Index N = static_cast<Eigen::Index>(rows.size());
+    if (N == 0)
+      return fail("input cloud has no finite point");
+    Eigen::Matrix3Xd points(3, N), normals(3, N);
+    Eigen::VectorXd areas(N);
+    double max_radius = 0.0;
+    for (Eigen::Index r = 0; r < N; ++r) {
+      const int i = rows[r];
+      points.col(r) = (*input_)[i].getVector3fMap().template cast<double>();
+      Eigen::Vector3d n(std::numeric_limits<double>::quiet_NaN(), 0, 0);
+      if (estimated_normals && static_cast<std::size_t>(i) < estimated_normals->size())
+        n = (*estimated_normals)[i].getNormalVector3fMap().template cast<double>();
+      else if (normals_)
+        n = Eigen::Vector3d((*normals_)[i].normal_x, (*normals_)[i].normal_y, (*normals_)[i].normal_z);
+      const double norm = n.norm();
+      normals.col(r) = (std::isfinite(norm) && norm > 0.0) ? Eigen::Vector3d(n / norm) : Eigen::Vector3d::Zero();
+      areas(r) = (*used_areas_)[i].area;
+      if (!(std::isfinite(areas(r)) && areas(r) > 0.0)) {
+        std::ostringstream s;
+        s << "point " << i << " has no positive cell area (" << areas(r) << ")";
+        return fail(s.str());
+      }
+      const double radius = (*used_areas_)[i].sampling_radius;
+      if (std::isfinite(radius) && (*used_areas_)[i].status == static_cast<int>(CellStatus::kValid))
+        max_radius = std::max(max_radius, radius);
+    }
+    const bool needs_normals = type_ == OperatorType::kBelkin || type_ == OperatorType::kBelkinSymmetrized ||
+                               (type_ == OperatorType::kPbmhb && options_.coupling == SheetCoupling::kNormalConsistent);
+    if (needs_normals && (normals.colwise().squaredNorm().array() == 0.0).any())
+      return fail("some finite points have no usable normal (NaN or zero normal given)");
+    stage_seconds_[0] = std::chrono::duration<double>(Clock::now() - start).count();
+
+    // Stage 2: t and delta.
+    start = Clock::now();
+    OperatorParameters parameters;
+    const double h = spacingFromAreas(areas);
+    if (!(h > 0.0) || !std::isfinite(h))
+      return fail("cannot determine the sampling spacing (all areas zero?)");
+    selectHeatKernelParameters(points, areas, h, max_radius, options_, parameters, &selection_);
+    if (!(parameters.t > 0.0) || !(parameters.delta > 0.0) || !std::isfinite(parameters.t) ||
+        !std::isfinite(parameters.delta))
+      return fail("heat time t and cutoff delta must be positive and finite");
+    stage_seconds_[1] = std::chrono::duration<double>(Clock::now() - start).count();
+
+    // Stage 3: assembly.
+    start = Clock::now();
+    if (type_ == OperatorType::kPbmhb) {
+      op = assembleHeatKernelOperator(points, normals, areas, parameters, options_.coupling, threads_);
+    }
+    else {
+      const RadiusGraph graph = buildRadiusGraph(points, parameters.delta, threads_);
+      switch (type_) {
+      case OperatorType::kBelkin:
+      case OperatorType::kBelkinSymmetrized:
+        op = buildBelkinOperator(points, normals, graph, parameters.t, type_ == OperatorType::kBelkinSymmetrized);
+        break;
+      case OperatorType::kGraphNormalized:
+        op = buildGraphLaplacian(graph, GraphLaplacianKind::kNormalized);
+        break;
+      case OperatorType::kGraphKirchhoff:
+        op = buildGraphLaplacian(graph, GraphLaplacianKind::kKirchhoff);
+        break;
+      case OperatorType::kGraphTutte:
+        op = buildGraphLaplacian(graph, GraphLaplacianKind::kTutte);
+        break;
+      default:
+        break;
+      }
+      const OperatorType built = type_;
+      const double t_used = (built == OperatorType::kBelkin || built == OperatorType::kBelkinSymmetrized) ? parameters.t : 0.0;
+      parameters.type = built;
+      parameters.t = t_used;
+      parameters.cutoff_correction = 1.0;
+      parameters.normal_consistent = false;
+      op.parameters = parameters;
+    }
+    stage_seconds_[2] = std::chrono::duration<double>(Clock::now() - start).count();
+    op.point_indices = std::move(rows);
+    op.cloud_size = static_cast<int>(cloud_size);
+    op.points = std::move(points);
+    op.normals = std::move(normals);
+  }
+  catch (const std::bad_alloc&) {
+    op = LaplaceOperator();
+    return fail("out of memory while building the operator");
+  }
+  catch (const std::exception& e) {
+    op = LaplaceOperator();
+    return fail(e.what());
+  }
+  this->deinitCompute();
+  return true;
+}
+
+} // namespace pcl_pbmh

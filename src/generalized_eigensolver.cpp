@@ -1,0 +1,386 @@
+/*
+ * pcl_pbmh: shift-invert Lanczos for S h = lambda M h (see generalized_eigensolver.h).
+ */
+#include <pcl_pbmh/generalized_eigensolver.h>
+
+#include <Eigen/CholmodSupport>
+#include <Eigen/Eigenvalues>
+#include <Eigen/SparseCholesky>
+#include <Spectra/SymGEigsShiftSolver.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <numeric>
+#include <sstream>
+#include <vector>
+
+namespace pcl_pbmh {
+namespace {
+
+using SparseMatrix = Eigen::SparseMatrix<double>;
+using Clock = std::chrono::steady_clock;
+
+double
+secondsSince(Clock::time_point start)
+{
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+/// y = M x for the diagonal mass M (Spectra's B operator).
+class DiagonalMassOp
+{
+public:
+  using Scalar = double;
+  explicit DiagonalMassOp(const Eigen::VectorXd& mass) : mass_(mass) {}
+  Eigen::Index rows() const { return mass_.size(); }
+  Eigen::Index cols() const { return mass_.size(); }
+  void
+  perform_op(const double* x_in, double* y_out) const
+  {
+    Eigen::Map<const Eigen::VectorXd> x(x_in, mass_.size());
+    Eigen::Map<Eigen::VectorXd> y(y_out, mass_.size());
+    y = mass_.cwiseProduct(x);
+  }
+
+private:
+  const Eigen::VectorXd& mass_;
+};
+
+/// Abstract (S - sigma M)^-1 so that the Lanczos code does not depend on the factorisation.
+class ShiftedFactor
+{
+public:
+  virtual ~ShiftedFactor() = default;
+  /// Factorise K = S - sigma M (lower triangle is read). Returns false on failure.
+  virtual bool factorize(const SparseMatrix& K, std::string& error) = 0;
+  virtual void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const = 0;
+  virtual std::size_t nonzeros() const = 0;
+};
+
+class CholmodFactor : public ShiftedFactor
+{
+public:
+  bool
+  factorize(const SparseMatrix& K, std::string& error) override
+  {
+    solver_.analyzePattern(K);
+    if (solver_.info() != Eigen::Success) {
+      error = "CHOLMOD symbolic analysis failed";
+      return false;
+    }
+    lnz_ = static_cast<std::size_t>(solver_.cholmod().lnz);
+    solver_.factorize(K);
+    if (solver_.info() != Eigen::Success) {
+      error = "CHOLMOD factorisation of S - sigma M failed (matrix not positive definite: "
+              "non-finite or negative weights in the operator?)";
+      return false;
+    }
+    return true;
+  }
+  void
+  solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const override
+  {
+    x = solver_.solve(b);
+  }
+  std::size_t nonzeros() const override { return lnz_; }
+
+private:
+  Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> solver_;
+  std::size_t lnz_ = 0;
+};
+
+class EigenSimplicialFactor : public ShiftedFactor
+{
+public:
+  bool
+  factorize(const SparseMatrix& K, std::string& error) override
+  {
+    solver_.compute(K);
+    if (solver_.info() != Eigen::Success) {
+      error = "SimplicialLDLT factorisation of S - sigma M failed";
+      return false;
+    }
+    if ((solver_.vectorD().array() <= 0.0).any()) {
+      error = "S - sigma M is not positive definite (non-finite or negative weights in the operator?)";
+      return false;
+    }
+    return true;
+  }
+  void
+  solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const override
+  {
+    x = solver_.solve(b);
+  }
+  std::size_t nonzeros() const override { return static_cast<std::size_t>(solver_.matrixL().nestedExpression().nonZeros()); }
+
+private:
+  Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower> solver_;
+};
+
+/// Spectra "OpType" for SymGEigsShiftSolver: receives u = M x and returns
+/// P K^-1 (u - M H H^T u) with P = I - H H^T M, i.e. the shift-invert operator restricted to the
+/// M-orthogonal complement of the already converged eigenvectors H (deflation).
+class DeflatedShiftInvertOp
+{
+public:
+  using Scalar = double;
+  DeflatedShiftInvertOp(const ShiftedFactor& factor, const Eigen::VectorXd& mass, const Eigen::MatrixXd& locked,
+                        int& operations)
+    : factor_(factor), mass_(mass), locked_(locked), operations_(operations), rhs_(mass.size()), x_(mass.size())
+  {
+    mass_locked_ = locked_.array().colwise() * mass_.array();
+  }
+  Eigen::Index rows() const { return mass_.size(); }
+  Eigen::Index cols() const { return mass_.size(); }
+  void set_shift(double) {} // the factor is built for the shift already
+  void
+  perform_op(const double* x_in, double* y_out) const
+  {
+    const Eigen::Index n = mass_.size();
+    Eigen::Map<const Eigen::VectorXd> u(x_in, n);
+    Eigen::Map<Eigen::VectorXd> y(y_out, n);
+    if (locked_.cols() > 0)
+      rhs_.noalias() = u - mass_locked_ * (locked_.transpose() * u);
+    else
+      rhs_ = u;
+    factor_.solve(rhs_, x_);
+    if (locked_.cols() > 0)
+      y.noalias() = x_ - locked_ * (mass_locked_.transpose() * x_);
+    else
+      y = x_;
+    ++operations_;
+  }
+
+private:
+  const ShiftedFactor& factor_;
+  const Eigen::VectorXd& mass_;
+  const Eigen::MatrixXd& locked_;
+  Eigen::MatrixXd mass_locked_;
+  int& operations_;
+  mutable Eigen::VectorXd rhs_;
+  mutable Eigen::VectorXd x_;
+};
+
+bool
+solveDense(const SparseMatrix& S, const Eigen::VectorXd& mass, int n, EigenSolverResult& result, std::string& error)
+{
+  const Eigen::VectorXd inv_sqrt_mass = mass.cwiseSqrt().cwiseInverse();
+  Eigen::MatrixXd C = Eigen::MatrixXd(S);
+  C = inv_sqrt_mass.asDiagonal() * C * inv_sqrt_mass.asDiagonal();
+  C = 0.5 * (C + C.transpose()).eval();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(C);
+  if (eig.info() != Eigen::Success) {
+    error = "dense symmetric eigen solver did not converge";
+    return false;
+  }
+  result.eigenvalues = eig.eigenvalues().head(n);
+  result.vectors = inv_sqrt_mass.asDiagonal() * eig.eigenvectors().leftCols(n);
+  result.lanczos_runs = 0;
+  return true;
+}
+
+} // namespace
+
+void
+normalizeEigenvectorSigns(Eigen::MatrixXd& vectors)
+{
+  for (Eigen::Index c = 0; c < vectors.cols(); ++c) {
+    Eigen::Index best = 0;
+    double best_abs = -1.0;
+    for (Eigen::Index r = 0; r < vectors.rows(); ++r) {
+      const double a = std::abs(vectors(r, c));
+      if (a > best_abs) { // strict: ties keep the lowest index
+        best_abs = a;
+        best = r;
+      }
+    }
+    if (vectors.rows() > 0 && vectors(best, c) < 0.0)
+      vectors.col(c) *= -1.0;
+  }
+}
+
+int
+countConnectedComponents(const Eigen::SparseMatrix<double>& stiffness)
+{
+  const Eigen::Index n = stiffness.rows();
+  std::vector<Eigen::Index> parent(n);
+  std::iota(parent.begin(), parent.end(), Eigen::Index(0));
+  auto find = [&parent](Eigen::Index i) {
+    while (parent[i] != i) {
+      parent[i] = parent[parent[i]];
+      i = parent[i];
+    }
+    return i;
+  };
+  for (Eigen::Index c = 0; c < stiffness.outerSize(); ++c)
+    for (SparseMatrix::InnerIterator it(stiffness, c); it; ++it)
+      if (it.row() != c && it.value() != 0.0) {
+        const Eigen::Index a = find(it.row()), b = find(c);
+        if (a != b)
+          parent[std::max(a, b)] = std::min(a, b);
+      }
+  int components = 0;
+  for (Eigen::Index i = 0; i < n; ++i)
+    components += (find(i) == i) ? 1 : 0;
+  return components;
+}
+
+std::size_t
+estimateEigenSolverBytes(Eigen::Index rows, Eigen::Index nonzeros, int n, const EigenSolverOptions& options)
+{
+  const double N = static_cast<double>(rows);
+  if (rows <= options.dense_limit)
+    return static_cast<std::size_t>(8.0 * N * N * 3.0);
+  const int band = std::min(n, options.band_size);
+  const double ncv = std::min<double>(N, 2.0 * band + 20.0);
+  // Krylov basis + result + M-weighted copy of the locked vectors + shifted matrix + factor
+  // (fill-in of a 2-manifold stencil, conservatively 12x the stored lower triangle).
+  const double bytes = 8.0 * N * (ncv + 2.0 * n + 8.0) + 12.0 * nonzeros + 12.0 * 0.5 * 12.0 * nonzeros;
+  return static_cast<std::size_t>(bytes);
+}
+
+bool
+solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eigen::VectorXd& mass, int n,
+                        const EigenSolverOptions& options, EigenSolverResult& result, std::string& error)
+{
+  result = EigenSolverResult();
+  const Eigen::Index N = stiffness.rows();
+  if (stiffness.cols() != N || mass.size() != N) {
+    error = "stiffness and mass sizes do not match";
+    return false;
+  }
+  if (N == 0) {
+    error = "empty operator";
+    return false;
+  }
+  if (n < 1 || n > N) {
+    std::ostringstream s;
+    s << "number of bases " << n << " must be between 1 and the number of points " << N;
+    error = s.str();
+    return false;
+  }
+  if (!mass.allFinite() || (mass.array() <= 0.0).any()) {
+    error = "mass matrix has non-positive or non-finite entries";
+    return false;
+  }
+  for (Eigen::Index k = 0; k < stiffness.outerSize(); ++k)
+    for (SparseMatrix::InnerIterator it(stiffness, k); it; ++it)
+      if (!std::isfinite(it.value())) {
+        error = "stiffness matrix has non-finite entries";
+        return false;
+      }
+  const std::size_t estimate = estimateEigenSolverBytes(N, stiffness.nonZeros(), n, options);
+  if (options.memory_limit_bytes > 0 && estimate > options.memory_limit_bytes) {
+    std::ostringstream s;
+    s << "the eigen solve needs about " << estimate / (1024.0 * 1024.0 * 1024.0) << " GiB, over the limit of "
+      << options.memory_limit_bytes / (1024.0 * 1024.0 * 1024.0) << " GiB; ask for fewer bases or a smaller cloud";
+    error = s.str();
+    return false;
+  }
+
+  if (N <= options.dense_limit || 2 * static_cast<Eigen::Index>(n) + 20 > N) {
+    const auto start = Clock::now();
+    if (N > 20000) {
+      error = "too many bases requested for a sparse solve of this size (n must be < N/2 - 10)";
+      return false;
+    }
+    if (!solveDense(stiffness, mass, n, result, error))
+      return false;
+    result.iteration_seconds = secondsSince(start);
+  }
+  else {
+    // Shift: a small negative fraction of the smallest non-zero eigenvalue's typical size.
+    // tr(S)/tr(M) is the mean eigenvalue; dividing by N gives the scale of the lowest ones.
+    const double mean_eigenvalue = stiffness.diagonal().sum() / mass.sum();
+    const double sigma = -0.01 * mean_eigenvalue / static_cast<double>(N);
+    if (!(sigma < 0.0) || !std::isfinite(sigma)) {
+      error = "operator has no positive diagonal (all points isolated?)";
+      return false;
+    }
+    result.shift = sigma;
+
+    auto start = Clock::now();
+    SparseMatrix K = stiffness;
+    K.diagonal() -= sigma * mass;
+    std::unique_ptr<ShiftedFactor> factor;
+    if (options.factorization == Factorization::kCholmodSupernodal)
+      factor = std::make_unique<CholmodFactor>();
+    else
+      factor = std::make_unique<EigenSimplicialFactor>();
+    if (!factor->factorize(K, error))
+      return false;
+    K = SparseMatrix();
+    result.factor_nonzeros = factor->nonzeros();
+    result.factorization_seconds = secondsSince(start);
+    if (options.progress)
+      options.progress(0.0, "eigen iterations", options.progress_user);
+
+    start = Clock::now();
+    Eigen::MatrixXd locked(N, 0);
+    std::vector<double> values;
+    DiagonalMassOp mass_op(mass);
+    while (static_cast<int>(values.size()) < n) {
+      const int have = static_cast<int>(values.size());
+      const int remaining = n - have;
+      // Ask for a few more than needed in this band so that a multiplet is not split across bands.
+      const int nev = static_cast<int>(std::min<Eigen::Index>(std::min(remaining, options.band_size) + 6, N - have - 2));
+      const int ncv = static_cast<int>(std::min<Eigen::Index>(2 * nev + 20, N - have));
+      if (nev < 1 || ncv <= nev) {
+        error = "too many bases requested for this cloud size";
+        return false;
+      }
+      DeflatedShiftInvertOp op(*factor, mass, locked, result.operations);
+      Spectra::SymGEigsShiftSolver<DeflatedShiftInvertOp, DiagonalMassOp, Spectra::GEigsMode::ShiftInvert> eigs(
+          op, mass_op, nev, ncv, sigma);
+      eigs.init();
+      eigs.compute(Spectra::SortRule::LargestMagn, options.max_iterations, options.tolerance,
+                   Spectra::SortRule::SmallestAlge);
+      ++result.lanczos_runs;
+      if (eigs.info() != Spectra::CompInfo::Successful) {
+        std::ostringstream s;
+        s << "eigen solver did not converge (band " << result.lanczos_runs << ", " << nev << " pairs, " << ncv
+          << " Krylov vectors, " << options.max_iterations << " restarts)";
+        error = s.str();
+        return false;
+      }
+      const Eigen::VectorXd band_values = eigs.eigenvalues();
+      const Eigen::MatrixXd band_vectors = eigs.eigenvectors();
+      // Keep all but the extra pairs of this band (the highest ones may belong to an incomplete
+      // multiplet), unless this is the last band.
+      int keep = std::min<int>(remaining, static_cast<int>(band_values.size()));
+      if (keep < remaining && keep > 1) {
+        // drop a trailing group of values that is (nearly) equal to the first dropped one
+        const double next = band_values(keep);
+        while (keep > 1 && std::abs(band_values(keep - 1) - next) <= 1e-6 * std::abs(next))
+          --keep;
+      }
+      Eigen::MatrixXd grown(N, have + keep);
+      grown.leftCols(have) = locked;
+      grown.rightCols(keep) = band_vectors.leftCols(keep);
+      locked.swap(grown);
+      for (int i = 0; i < keep; ++i)
+        values.push_back(band_values(i));
+      if (options.progress)
+        options.progress(static_cast<double>(values.size()) / n, "eigen iterations", options.progress_user);
+    }
+    result.iteration_seconds = secondsSince(start);
+    // Bands come out ascending within themselves; sort globally (deflated bands are above).
+    std::vector<int> order(values.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&values](int a, int b) { return values[a] < values[b]; });
+    result.eigenvalues.resize(n);
+    result.vectors.resize(N, n);
+    for (int i = 0; i < n; ++i) {
+      result.eigenvalues(i) = values[order[i]];
+      result.vectors.col(i) = locked.col(order[i]);
+    }
+  }
+  for (Eigen::Index i = 0; i < result.eigenvalues.size(); ++i)
+    result.eigenvalues(i) = std::max(0.0, result.eigenvalues(i));
+  normalizeEigenvectorSigns(result.vectors);
+  return true;
+}
+
+} // namespace pcl_pbmh

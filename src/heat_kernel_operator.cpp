@@ -1,0 +1,243 @@
+/*
+ * pcl_pbmh: PB-MHB operator assembly and heat-time selection (see heat_kernel_operator.h).
+ */
+#include <pcl_pbmh/heat_kernel_operator.h>
+#include <pcl_pbmh/radius_graph.h>
+
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/point_types.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <omp.h>
+
+namespace pcl_pbmh {
+namespace {
+
+/// Fraction of the 2D Gaussian's second moment lost by truncating at r^2 = 4 t u.
+double
+truncatedSecondMomentFraction(double u)
+{
+  return 1.0 - std::exp(-u) * (1.0 + u);
+}
+
+double
+median(std::vector<double> v)
+{
+  if (v.empty())
+    return 0.0;
+  const std::size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  double m = v[mid];
+  if (v.size() % 2 == 0) {
+    const double lower = *std::max_element(v.begin(), v.begin() + mid);
+    m = 0.5 * (m + lower);
+  }
+  return m;
+}
+
+unsigned int
+resolveThreads(unsigned int num_threads)
+{
+  return num_threads == 0 ? static_cast<unsigned int>(omp_get_num_procs()) : num_threads;
+}
+
+} // namespace
+
+double
+spacingFromAreas(const Eigen::VectorXd& areas)
+{
+  std::vector<double> a;
+  a.reserve(areas.size());
+  for (Eigen::Index i = 0; i < areas.size(); ++i)
+    if (std::isfinite(areas(i)) && areas(i) > 0.0)
+      a.push_back(areas(i));
+  return std::sqrt(median(a));
+}
+
+void
+selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& areas, double spacing,
+                           double paper_epsilon, const HeatKernelOptions& options, OperatorParameters& parameters,
+                           HeatTimeSelection* selection)
+{
+  parameters.rule = options.rule;
+  parameters.spacing = spacing;
+  const double h2 = spacing * spacing;
+  const double c = options.cutoff_factor;
+  switch (options.rule) {
+  case ParameterRule::kExplicit:
+    parameters.t = options.t;
+    parameters.delta = options.delta > 0.0 ? options.delta : c * std::sqrt(options.t);
+    break;
+  case ParameterRule::kRelativeToSpacing:
+    parameters.t = options.t_factor * h2;
+    parameters.delta = c * std::sqrt(parameters.t);
+    break;
+  case ParameterRule::kPaper: {
+    const double eps = paper_epsilon > 0.0 ? paper_epsilon : 0.75 * spacing;
+    parameters.t = std::pow(eps, 1.0 / (2.0 + options.paper_xi));
+    parameters.delta = 10.0 * eps;
+    break;
+  }
+  case ParameterRule::kAutomatic: {
+    const int candidates = 7;
+    std::vector<double> factors(candidates);
+    for (int k = 0; k < candidates; ++k)
+      factors[k] = 0.5 * std::pow(std::sqrt(2.0), k);
+    const double max_radius = c * std::sqrt(factors.back() * h2);
+    const Eigen::Index N = points.cols();
+    const Eigen::Index samples = std::min<Eigen::Index>(N, std::max(1, options.moment_samples));
+    // Deterministic, order-dependent only through the stride: spread over the whole index range.
+    pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+    cloud->resize(N);
+    const Eigen::Vector3d origin = points.rowwise().mean();
+    for (Eigen::Index i = 0; i < N; ++i)
+      (*cloud)[i].getVector3fMap() = (points.col(i) - origin).cast<float>();
+    pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
+    tree.setInputCloud(cloud);
+    std::vector<std::vector<double>> errors(candidates, std::vector<double>(samples, 0.0));
+    const double search_radius = max_radius * (1.0 + 1e-6) + 1e-6 * spacing;
+#pragma omp parallel num_threads(resolveThreads(0))
+    {
+      pcl::Indices nn;
+      std::vector<float> nn_d2;
+#pragma omp for schedule(dynamic, 16)
+      for (Eigen::Index s = 0; s < samples; ++s) {
+        const Eigen::Index i = (s * N) / samples;
+        tree.radiusSearch(static_cast<int>(i), search_radius, nn, nn_d2);
+        for (int k = 0; k < candidates; ++k) {
+          const double t = factors[k] * h2;
+          const double delta2 = c * c * t;
+          double m0 = 0.0, m2 = 0.0;
+          for (std::size_t q = 0; q < nn.size(); ++q) {
+            const double d2 = (points.col(nn[q]) - points.col(i)).squaredNorm();
+            if (d2 > delta2)
+              continue;
+            const double g = areas(nn[q]) * std::exp(-d2 / (4.0 * t)) / (4.0 * M_PI * t);
+            m0 += g;
+            m2 += g * d2 / (4.0 * t);
+          }
+          const double u = c * c / 4.0;
+          const double m0_expected = 1.0 - std::exp(-u);
+          const double m2_expected = truncatedSecondMomentFraction(u);
+          errors[k][s] = std::max(std::abs(m0 / m0_expected - 1.0), std::abs(m2 / m2_expected - 1.0));
+        }
+      }
+    }
+    if (selection) {
+      selection->factors = factors;
+      selection->moment_error.clear();
+    }
+    int chosen = candidates - 1;
+    bool converged = false;
+    for (int k = 0; k < candidates; ++k) {
+      const double e = median(errors[k]);
+      if (selection)
+        selection->moment_error.push_back(e);
+      if (!converged && e <= options.moment_tolerance) {
+        chosen = k;
+        converged = true;
+      }
+    }
+    if (selection) {
+      selection->chosen_factor = factors[chosen];
+      selection->converged = converged;
+    }
+    parameters.t = factors[chosen] * h2;
+    parameters.delta = c * std::sqrt(parameters.t);
+    break;
+  }
+  }
+  parameters.cutoff_correction = 1.0;
+  if (options.correct_cutoff && parameters.t > 0.0) {
+    const double u = parameters.delta * parameters.delta / (4.0 * parameters.t);
+    parameters.cutoff_correction = 1.0 / truncatedSecondMomentFraction(u);
+  }
+  parameters.normal_consistent = options.coupling == SheetCoupling::kNormalConsistent;
+}
+
+LaplaceOperator
+assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
+                           const Eigen::VectorXd& areas, const OperatorParameters& parameters,
+                           SheetCoupling coupling, unsigned int num_threads)
+{
+  const Eigen::Index N = points.cols();
+  if (areas.size() != N || (coupling == SheetCoupling::kNormalConsistent && normals.cols() != N))
+    throw std::invalid_argument("assembleHeatKernelOperator: sizes of points, normals and areas differ");
+  if (!(parameters.t > 0.0) || !(parameters.delta > 0.0) || !std::isfinite(parameters.t) ||
+      !std::isfinite(parameters.delta))
+    throw std::invalid_argument("assembleHeatKernelOperator: t and delta must be positive and finite");
+  const unsigned int threads = resolveThreads(num_threads);
+  const RadiusGraph graph = buildRadiusGraph(points, parameters.delta, threads);
+
+  const double t = parameters.t;
+  const double scale = parameters.cutoff_correction / (4.0 * M_PI * t * t);
+  const double inv4t = 1.0 / (4.0 * t);
+  const double inv2delta = 1.0 / (2.0 * parameters.delta);
+  const double slack = std::sin(5.0 * M_PI / 180.0);
+  const bool check_sheets = coupling == SheetCoupling::kNormalConsistent;
+
+  auto coupled = [&](Eigen::Index i, int j, double d2) {
+    if (!check_sheets)
+      return true;
+    const Eigen::Vector3d d = points.col(j) - points.col(i);
+    const double offset = std::max(std::abs(normals.col(i).dot(d)), std::abs(normals.col(j).dot(d)));
+    const double dist = std::sqrt(d2);
+    return offset <= d2 * inv2delta + dist * slack;
+  };
+
+  // Column i of S (== row i, S is symmetric): the coupled neighbours plus the diagonal.
+  std::vector<Eigen::Index> column_size(N + 1, 0);
+#pragma omp parallel for schedule(dynamic, 1024) num_threads(threads)
+  for (Eigen::Index i = 0; i < N; ++i) {
+    Eigen::Index count = 1;
+    for (std::int64_t e = graph.offsets[i]; e < graph.offsets[i + 1]; ++e)
+      count += coupled(i, graph.indices[e], graph.squared_distances[e]) ? 1 : 0;
+    column_size[i + 1] = count;
+  }
+  for (Eigen::Index i = 0; i < N; ++i)
+    column_size[i + 1] += column_size[i];
+
+  LaplaceOperator op;
+  op.stiffness.resize(N, N);
+  op.stiffness.resizeNonZeros(column_size[N]);
+  int* outer = op.stiffness.outerIndexPtr();
+  int* inner = op.stiffness.innerIndexPtr();
+  double* values = op.stiffness.valuePtr();
+  for (Eigen::Index i = 0; i <= N; ++i)
+    outer[i] = static_cast<int>(column_size[i]);
+
+#pragma omp parallel for schedule(dynamic, 1024) num_threads(threads)
+  for (Eigen::Index i = 0; i < N; ++i) {
+    Eigen::Index out = column_size[i];
+    Eigen::Index diagonal = -1;
+    double sum = 0.0;
+    for (std::int64_t e = graph.offsets[i]; e < graph.offsets[i + 1]; ++e) {
+      const int j = graph.indices[e];
+      const double d2 = graph.squared_distances[e];
+      if (!coupled(i, j, d2))
+        continue;
+      if (diagonal < 0 && j > i)
+        diagonal = out++;
+      // A_i A_j is commutative in IEEE arithmetic, so S_ij and S_ji are bitwise equal.
+      const double w = (areas(i) * areas(j)) * (scale * std::exp(-d2 * inv4t));
+      inner[out] = j;
+      values[out] = -w;
+      sum += w;
+      ++out;
+    }
+    if (diagonal < 0)
+      diagonal = out++;
+    inner[diagonal] = static_cast<int>(i);
+    values[diagonal] = sum;
+  }
+  op.mass = areas;
+  op.parameters = parameters;
+  op.parameters.type = OperatorType::kPbmhb;
+  op.symmetric = true;
+  return op;
+}
+
+} // namespace pcl_pbmh

@@ -1,0 +1,116 @@
+/*
+ * pcl_pbmh: computeManifoldHarmonics (see manifold_harmonics.h).
+ */
+#include <pcl_pbmh/heat_kernel_operator.h>
+#include <pcl_pbmh/manifold_harmonics.h>
+
+#include <pcl/console/print.h>
+
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <numeric>
+
+namespace pcl_pbmh {
+namespace {
+
+/// 2 mu(t) - mu(2t) with mu(2t) the Rayleigh quotients of the eigenvectors on the operator
+/// re-assembled at 2t (see harmonic_basis.h). Returns false when it cannot be computed.
+bool
+extrapolateEigenvalues(const LaplaceOperator& op, const HarmonicBasis& basis, const EigenSolverOptions& solver,
+                       Eigen::VectorXd& extrapolated)
+{
+  if (op.parameters.type != OperatorType::kPbmhb || op.points.cols() != op.size() || !(op.parameters.t > 0.0))
+    return false;
+  // The 2t operator has about 2x the nonzeros (delta grows by sqrt 2); skip it if that would not fit.
+  const double bytes = 2.0 * 2.0 * 12.0 * static_cast<double>(op.stiffness.nonZeros());
+  if (solver.memory_limit_bytes > 0 && bytes > static_cast<double>(solver.memory_limit_bytes))
+    return false;
+  OperatorParameters wide = op.parameters;
+  wide.t = 2.0 * op.parameters.t;
+  wide.delta = std::sqrt(2.0) * op.parameters.delta; // same cutoff in units of sqrt(t): same correction
+  const SheetCoupling coupling =
+      op.parameters.normal_consistent ? SheetCoupling::kNormalConsistent : SheetCoupling::kEuclideanBall;
+  const LaplaceOperator op2 = assembleHeatKernelOperator(op.points, op.normals, op.mass, wide, coupling);
+  extrapolated.resize(basis.size());
+  for (Eigen::Index i = 0; i < basis.size(); ++i) {
+    const Eigen::VectorXd h = basis.vectors.col(i);
+    const double rayleigh = h.dot(op2.stiffness * h); // h^T M h = 1
+    extrapolated(i) = std::max(0.0, 2.0 * basis.eigenvalues(i) - rayleigh);
+  }
+  // Exact zero eigenvalues (constants per component) stay exactly zero.
+  for (Eigen::Index i = 0; i < std::min<Eigen::Index>(basis.component_count, basis.size()); ++i)
+    extrapolated(i) = basis.eigenvalues(i) == 0.0 ? 0.0 : extrapolated(i);
+  return true;
+}
+
+} // namespace
+
+bool
+computeManifoldHarmonics(const LaplaceOperator& op, const HarmonicsOptions& options, HarmonicBasis& basis,
+                         std::string& error, EigenSolverResult* statistics)
+{
+  basis = HarmonicBasis();
+  try {
+    if (op.size() == 0) {
+      error = "the operator is empty";
+      return false;
+    }
+    if (!op.symmetric) {
+      error = std::string("operator '") + operatorTypeName(op.parameters.type) +
+              "' is not symmetric: its eigenvectors are no orthonormal basis (use its symmetrisation)";
+      return false;
+    }
+    if (options.number_of_bases < 1 || options.number_of_bases > op.size()) {
+      error = "number of bases " + std::to_string(options.number_of_bases) + " must be between 1 and the " +
+              std::to_string(op.size()) + " points of the operator";
+      return false;
+    }
+    EigenSolverResult result;
+    if (!solveSmallestEigenpairs(op.stiffness, op.mass, options.number_of_bases, options.solver, result, error))
+      return false;
+    basis.eigenvalues = result.eigenvalues;
+    basis.vectors = std::move(result.vectors);
+    basis.mass = op.mass;
+    basis.parameters = op.parameters;
+    basis.reported = options.reported;
+    basis.cloud_size = op.cloud_size > 0 ? op.cloud_size : static_cast<int>(op.size());
+    if (op.point_indices.size() == static_cast<std::size_t>(op.size()))
+      basis.point_indices = op.point_indices;
+    else {
+      basis.point_indices.resize(op.size());
+      std::iota(basis.point_indices.begin(), basis.point_indices.end(), 0);
+    }
+    basis.component_count = countConnectedComponents(op.stiffness);
+    basis.corrected_eigenvalues.resize(basis.size());
+    for (Eigen::Index i = 0; i < basis.size(); ++i)
+      basis.corrected_eigenvalues(i) = correctHeatKernelEigenvalue(basis.eigenvalues(i), op.parameters.t);
+    basis.extrapolated_eigenvalues =
+        Eigen::VectorXd::Constant(basis.size(), std::numeric_limits<double>::quiet_NaN());
+    if (options.extrapolate) {
+      Eigen::VectorXd extrapolated;
+      if (extrapolateEigenvalues(op, basis, options.solver, extrapolated))
+        basis.extrapolated_eigenvalues = extrapolated;
+    }
+    if (basis.component_count > 1)
+      PCL_WARN("[pcl_pbmh::ManifoldHarmonics] the cloud has %d disconnected components: the first %d "
+               "eigenvalues are 0 (one constant per component)\n",
+               basis.component_count, basis.component_count);
+    result.vectors.resize(0, 0);
+    if (statistics)
+      *statistics = std::move(result);
+  }
+  catch (const std::bad_alloc&) {
+    basis = HarmonicBasis();
+    error = "out of memory while computing the basis";
+    return false;
+  }
+  catch (const std::exception& e) {
+    basis = HarmonicBasis();
+    error = e.what();
+    return false;
+  }
+  return true;
+}
+
+} // namespace pcl_pbmh
