@@ -48,9 +48,9 @@ if [[ -f data/demo_input.pcd ]]; then
   cp data/demo_input.pcd "${input}"
   echo "[quickstart_demo] input: bundled data/demo_input.pcd"
 elif have_tool pcl_pbmh_generate; then
-  # TODO(main engineer): confirm pcl_pbmh_generate's CLI and pick the demo shape / size here
-  # (the default shape of the tool is used as is).
-  run_stage generate "${bin}/pcl_pbmh_generate" "${input}"
+  # The paper's two-hole torus "Eight" (Fig. 7), the tool's default 5000 blue-noise points.
+  # TODO(main engineer): confirm the demo shape and size once pcl_pbmh_generate is final.
+  run_stage generate "${bin}/pcl_pbmh_generate" eight "${input}"
 else
   die "no demo input: neither data/demo_input.pcd nor tools/pcl_pbmh_generate.cpp exists (TODO)"
 fi
