@@ -1198,13 +1198,16 @@ private:
  * StageTimer timer(opts.quiet);
  * timer.start("load");  ...  timer.start("areas");  ...  timer.stop();
  * \endcode
- * start() ends the running stage (if any) and begins a new one; stop() ends it.
+ * start() ends the running stage (if any) and begins a new one; stop() ends it (call it after
+ * the last stage: a stage still running when the timer is destroyed is not reported).
  */
 class StageTimer
 {
 public:
   explicit StageTimer(bool quiet) : quiet_(quiet) {}
-  ~StageTimer() { stop(); }
+  /// A stage still running at destruction is not printed: that happens when a tool returns
+  /// fail(), and nothing should follow the "Error:" line.
+  ~StageTimer() = default;
   StageTimer(const StageTimer&) = delete;
   StageTimer&
   operator=(const StageTimer&) = delete;
