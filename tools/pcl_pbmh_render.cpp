@@ -465,6 +465,9 @@ main(int argc, char** argv)
   vtkSmartPointer<vtkRenderWindow> window = vtkSmartPointer<vtkRenderWindow>::New();
   // Off-screen: drawn into a frame buffer object, never mapped, and not limited to the screen size.
   window->SetOffScreenRendering(1);
+  // No multisampling: edge pixels blended with the background would show colours that are not
+  // in the map (and values that are not in the field).
+  window->SetMultiSamples(0);
   vtkSmartPointer<vtkRenderer> base_renderer = vtkSmartPointer<vtkRenderer>::New();
   pcl::visualization::PCLVisualizer viewer(base_renderer, window, "pcl_pbmh_render", false);
   viewer.setSize(width, height);
