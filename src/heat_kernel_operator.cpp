@@ -7,6 +7,8 @@
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -38,6 +40,26 @@ median(std::vector<double> v)
   return m;
 }
 
+/// The kNormalConsistent pair rule (see SheetCoupling): symmetric in i and j, bit for bit.
+struct SheetTest
+{
+  const Eigen::Matrix3Xd& points;
+  const Eigen::Matrix3Xd& normals;
+  double inv2delta;
+  bool enabled;
+  double slack = std::sin(5.0 * M_PI / 180.0);
+
+  bool
+  operator()(Eigen::Index i, Eigen::Index j, double d2) const
+  {
+    if (!enabled)
+      return true;
+    const Eigen::Vector3d d = points.col(j) - points.col(i);
+    const double offset = std::max(std::abs(normals.col(i).dot(d)), std::abs(normals.col(j).dot(d)));
+    return offset <= d2 * inv2delta + std::sqrt(d2) * slack;
+  }
+};
+
 unsigned int
 resolveThreads(unsigned int num_threads)
 {
@@ -58,7 +80,8 @@ spacingFromAreas(const Eigen::VectorXd& areas)
 }
 
 void
-selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& areas, double spacing,
+selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
+                           const Eigen::VectorXd& areas, double spacing,
                            double paper_epsilon, const HeatKernelOptions& options, OperatorParameters& parameters,
                            HeatTimeSelection* selection)
 {
@@ -107,22 +130,36 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::VectorXd
       for (Eigen::Index s = 0; s < samples; ++s) {
         const Eigen::Index i = (s * N) / samples;
         tree.radiusSearch(static_cast<int>(i), search_radius, nn, nn_d2);
+        const Eigen::Vector3d n = normals.col(i);
+        const Eigen::Matrix3d tangent = Eigen::Matrix3d::Identity() - n * n.transpose();
         for (int k = 0; k < candidates; ++k) {
           const double t = factors[k] * h2;
           const double delta2 = c * c * t;
-          double m0 = 0.0, m2 = 0.0;
+          const SheetTest coupled{points, normals, 1.0 / (2.0 * std::sqrt(delta2)),
+                                  options.coupling == SheetCoupling::kNormalConsistent};
+          double m0 = 0.0;
+          Eigen::Matrix3d m2 = Eigen::Matrix3d::Zero();
           for (std::size_t q = 0; q < nn.size(); ++q) {
-            const double d2 = (points.col(nn[q]) - points.col(i)).squaredNorm();
-            if (d2 > delta2)
+            const Eigen::Vector3d d = points.col(nn[q]) - points.col(i);
+            const double d2 = d.squaredNorm();
+            if (d2 > delta2 || !coupled(i, nn[q], d2))
               continue;
             const double g = areas(nn[q]) * std::exp(-d2 / (4.0 * t)) / (4.0 * M_PI * t);
             m0 += g;
-            m2 += g * d2 / (4.0 * t);
+            m2 += (g / (2.0 * t)) * (d * d.transpose());
           }
           const double u = c * c / 4.0;
           const double m0_expected = 1.0 - std::exp(-u);
           const double m2_expected = truncatedSecondMomentFraction(u);
-          errors[k][s] = std::max(std::abs(m0 / m0_expected - 1.0), std::abs(m2 / m2_expected - 1.0));
+          // Second-moment tensor against 2t per tangent direction: catches anisotropic sampling
+          // (a lattice finer along one axis) that the isotropic moment would average away.
+          const Eigen::Matrix3d deviation = m2 / m2_expected - tangent;
+          const double tensor_error =
+              Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(deviation, Eigen::EigenvaluesOnly)
+                  .eigenvalues()
+                  .cwiseAbs()
+                  .maxCoeff();
+          errors[k][s] = std::max(std::abs(m0 / m0_expected - 1.0), tensor_error);
         }
       }
     }
@@ -175,18 +212,8 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   const double t = parameters.t;
   const double scale = parameters.cutoff_correction / (4.0 * M_PI * t * t);
   const double inv4t = 1.0 / (4.0 * t);
-  const double inv2delta = 1.0 / (2.0 * parameters.delta);
-  const double slack = std::sin(5.0 * M_PI / 180.0);
-  const bool check_sheets = coupling == SheetCoupling::kNormalConsistent;
-
-  auto coupled = [&](Eigen::Index i, int j, double d2) {
-    if (!check_sheets)
-      return true;
-    const Eigen::Vector3d d = points.col(j) - points.col(i);
-    const double offset = std::max(std::abs(normals.col(i).dot(d)), std::abs(normals.col(j).dot(d)));
-    const double dist = std::sqrt(d2);
-    return offset <= d2 * inv2delta + dist * slack;
-  };
+  const SheetTest coupled{points, normals, 1.0 / (2.0 * parameters.delta),
+                          coupling == SheetCoupling::kNormalConsistent};
 
   // Column i of S (== row i, S is symmetric): the coupled neighbours plus the diagonal.
   std::vector<Eigen::Index> column_size(N + 1, 0);

@@ -35,9 +35,11 @@ struct HeatKernelOptions
   /// kExplicit: t in squared input units; delta in input units (0 = cutoff_factor * sqrt(t)).
   double t = 0.0;
   double delta = 0.0;
-  /// delta = cutoff_factor * sqrt(t) for the automatic and relative rules. At 6, the truncated
-  /// kernel keeps all but 0.12 % of its second moment, which cutoff_correction then restores.
-  double cutoff_factor = 6.0;
+  /// delta = cutoff_factor * sqrt(t) for the automatic and relative rules. A hard cutoff at 6 loses
+  /// 0.12 % of the kernel's second moment; the correction below restores it in the continuum, but
+  /// on a lattice the discrete set of points inside the cutoff circle leaves up to 7e-4 of it
+  /// (measured on the paper's cylinder); at 7 both effects are below 6e-5.
+  double cutoff_factor = 7.0;
   /// Scale the kernel by 1 / (1 - e^-u (1 + u)), u = delta^2 / 4t, so the truncated kernel has the
   /// untruncated second moment (exact for quadratic fields in flat space).
   bool correct_cutoff = true;
@@ -66,19 +68,24 @@ struct HeatTimeSelection
 double
 spacingFromAreas(const Eigen::VectorXd& areas);
 
-/** \brief Choose t (and delta) for a cloud. Points 3 x N, areas N (> 0), h from spacingFromAreas.
+/** \brief Choose t (and delta) for a cloud. Points 3 x N, unit normals 3 x N, areas N (> 0), h from
+ *  spacingFromAreas.
  *
  * Automatic rule: for each candidate t, on up to `moment_samples` points, measure the discrete
- * kernel mass m0 = sum_j A_j G_t(p_i, p_j) and normalised second moment
- * m2 = sum_j A_j |p_i - p_j|^2 G_t(p_i, p_j) / 4t (G_t = exp(-r^2/4t) / 4 pi t, self included,
- * truncated at delta), whose continuous values on a smooth surface are 1 and 1 (minus the known
- * truncation loss). The error of a point is max(|m0 - 1|, |m2 - 1|) (truncation-compensated);
+ * kernel mass m0 = sum_j A_j G_t(p_i, p_j) and second-moment tensor
+ * M2 = sum_j A_j d_ij d_ij^T G_t(p_i, p_j) / 2t (G_t = exp(-r^2/4t) / 4 pi t, self included,
+ * truncated at delta, pairs filtered by the sheet coupling rule), whose continuous values on a
+ * smooth surface are 1 and the tangent projector I - n n^T (minus the known truncation loss).
+ * The error of a point is max(|m0 - 1|, |eig(M2 - (I - n n^T))|_max) (truncation-compensated);
+ * the tensor form catches anisotropic sampling (a lattice finer along one axis), which the scalar
+ * moment would average away;
  * the smallest t whose median error is within `moment_tolerance` wins. The median ignores boundary
  * points, whose kernels are cut by the boundary whatever t is. Scale, rotation and translation
  * invariant: everything is measured in units of h.
  */
 void
-selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& areas, double spacing,
+selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
+                           const Eigen::VectorXd& areas, double spacing,
                            double paper_epsilon, const HeatKernelOptions& options, OperatorParameters& parameters,
                            HeatTimeSelection* selection = nullptr);
 

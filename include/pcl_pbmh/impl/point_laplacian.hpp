@@ -109,9 +109,7 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
       if (std::isfinite(radius) && (*used_areas_)[i].status == static_cast<int>(CellStatus::kValid))
         max_radius = std::max(max_radius, radius);
     }
-    const bool needs_normals = type_ == OperatorType::kBelkin || type_ == OperatorType::kBelkinSymmetrized ||
-                               (type_ == OperatorType::kPbmhb && options_.coupling == SheetCoupling::kNormalConsistent);
-    if (needs_normals && (normals.colwise().squaredNorm().array() == 0.0).any())
+    if ((normals.colwise().squaredNorm().array() == 0.0).any())
       return fail("some finite points have no usable normal (NaN or zero normal given)");
     stage_seconds_[0] = std::chrono::duration<double>(Clock::now() - start).count();
 
@@ -121,7 +119,7 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
     const double h = spacingFromAreas(areas);
     if (!(h > 0.0) || !std::isfinite(h))
       return fail("cannot determine the sampling spacing (all areas zero?)");
-    selectHeatKernelParameters(points, areas, h, max_radius, options_, parameters, &selection_);
+    selectHeatKernelParameters(points, normals, areas, h, max_radius, options_, parameters, &selection_);
     if (!(parameters.t > 0.0) || !(parameters.delta > 0.0) || !std::isfinite(parameters.t) ||
         !std::isfinite(parameters.delta))
       return fail("heat time t and cutoff delta must be positive and finite");

@@ -1,0 +1,251 @@
+/*
+ * PointLaplacian / PB-MHB operator: analytic results, exact identities, invariances, failures.
+ */
+#include "support/pipeline.h"
+
+#include <pcl_pbmh/generalized_eigensolver.h>
+
+#include <Eigen/Eigenvalues>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+using namespace pcl_pbmh;
+using namespace pcl_pbmh::test;
+
+namespace {
+
+Eigen::VectorXd
+smallestEigenvalues(const LaplaceOperator& op, int n)
+{
+  EigenSolverOptions options;
+  EigenSolverResult result;
+  std::string error;
+  EXPECT_TRUE(solveSmallestEigenpairs(op.stiffness, op.mass, n, options, result, error)) << error;
+  return result.eigenvalues;
+}
+
+} // namespace
+
+// Paper section 5.1: cylinder r = 1, height 4, 300 x 301 samples, f = v^2, Lf = 2 in the interior.
+TEST(PointLaplacian, PaperCylinderVSquaredIsTwo)
+{
+  const ShapeSample shape = makeCylinder(300, 301, 1.0, 4.0);
+  const Cloud::Ptr cloud = positions(shape);
+  const LaplaceOperator op = defaultOperator(cloud);
+  ASSERT_EQ(op.size(), 90300);
+  // v is the height z of the cloud (the coordinates the operator saw).
+  const Eigen::VectorXd v = coordinate(op, 2);
+  const Eigen::VectorXd Lf = op.apply(v.array().square().matrix());
+  double sum = 0.0;
+  int count = 0;
+  for (Eigen::Index i = 0; i < v.size(); ++i)
+    if (v(i) >= 0.5 && v(i) <= 3.5) {
+      sum += std::abs(Lf(i) - 2.0);
+      ++count;
+    }
+  ASSERT_GT(count, 60000);
+  EXPECT_LE(sum / count, 1e-3) << "t = " << op.parameters.t << ", h = " << op.parameters.spacing;
+}
+
+// Unit sphere, f = z: L z = -2 z within 1 % (M-weighted L2) on a Fibonacci 4,000 cloud.
+TEST(PointLaplacian, SphereZIsEigenfunction)
+{
+  const Cloud::Ptr cloud = positions(makeSphere(4000, Sampling::kFibonacci));
+  const LaplaceOperator op = defaultOperator(cloud);
+  const Eigen::VectorXd z = coordinate(op, 2);
+  EXPECT_LE(relativeError(op.apply(z), -2.0 * z, op.mass), 0.01);
+}
+
+TEST(PointLaplacian, ExactIdentities)
+{
+  const Cloud::Ptr cloud = positions(makeSphere(1500, Sampling::kRandom, 7));
+  const LaplaceOperator op = defaultOperator(cloud);
+  const Eigen::SparseMatrix<double> S = op.stiffness;
+  // bitwise symmetric
+  const Eigen::SparseMatrix<double> St = S.transpose();
+  ASSERT_EQ(S.nonZeros(), St.nonZeros());
+  for (Eigen::Index k = 0; k < S.outerSize(); ++k) {
+    Eigen::SparseMatrix<double>::InnerIterator a(S, k), b(St, k);
+    for (; a && b; ++a, ++b) {
+      ASSERT_EQ(a.row(), b.row());
+      ASSERT_EQ(a.value(), b.value()) << "S(" << a.row() << "," << k << ") is not bitwise symmetric";
+    }
+    ASSERT_FALSE(a || b);
+  }
+  // S 1 = 0 relative to the diagonal, off-diagonal <= 0
+  const Eigen::VectorXd row_sums = S * Eigen::VectorXd::Ones(S.rows());
+  const double scale = S.diagonal().cwiseAbs().maxCoeff();
+  EXPECT_LE(row_sums.cwiseAbs().maxCoeff(), 1e-12 * scale);
+  for (Eigen::Index k = 0; k < S.outerSize(); ++k)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(S, k); it; ++it)
+      if (it.row() != k)
+        ASSERT_LE(it.value(), 0.0);
+  // positive masses, positive semidefinite (dense spectrum of M^-1/2 S M^-1/2)
+  EXPECT_GT(op.mass.minCoeff(), 0.0);
+  const Eigen::VectorXd w = op.mass.cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd C = w.asDiagonal() * Eigen::MatrixXd(S) * w.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(C, Eigen::EigenvaluesOnly);
+  EXPECT_GE(eig.eigenvalues().minCoeff(), -1e-10 * eig.eigenvalues().maxCoeff());
+  // apply() is -M^-1 S
+  const Eigen::VectorXd f = coordinate(op, 0);
+  EXPECT_LE((op.apply(f) + (S * f).cwiseQuotient(op.mass)).norm(), 1e-12 * op.apply(f).norm());
+}
+
+// Scaling by s scales t by s^2 and every eigenvalue by exactly 1/s^2 (s a power of two, so the
+// float coordinates scale exactly too).
+TEST(PointLaplacian, ScaleLaw)
+{
+  const Cloud::Ptr cloud = positions(makeSphere(2000, Sampling::kFibonacci));
+  const LaplaceOperator a = defaultOperator(cloud);
+  for (double s : {1.0 / 1024.0, 8.0, 4096.0}) {
+    const LaplaceOperator b = defaultOperator(transformed(*cloud, Eigen::Affine3d(Eigen::Scaling(s))));
+    EXPECT_NEAR(b.parameters.t / (s * s), a.parameters.t, 1e-12 * a.parameters.t);
+    const Eigen::VectorXd la = smallestEigenvalues(a, 10), lb = smallestEigenvalues(b, 10);
+    for (int i = 1; i < 10; ++i)
+      EXPECT_NEAR(lb(i) * s * s, la(i), 1e-9 * la(i)) << "s = " << s << ", i = " << i;
+  }
+}
+
+// Rotation, translation far from the origin and point order change nothing but float rounding.
+TEST(PointLaplacian, RigidMotionAndOrderInvariance)
+{
+  const Cloud::Ptr cloud = positions(makeSphere(2000, Sampling::kRandom, 3));
+  const LaplaceOperator a = defaultOperator(cloud);
+  const Eigen::VectorXd la = smallestEigenvalues(a, 10);
+
+  Eigen::Affine3d motion = Eigen::Affine3d::Identity();
+  motion.rotate(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()));
+  motion.pretranslate(Eigen::Vector3d(100.0, -250.0, 60.0));
+  const LaplaceOperator b = defaultOperator(transformed(*cloud, motion));
+  const Eigen::VectorXd lb = smallestEigenvalues(b, 10);
+  // 1e2 from the origin, float spacing ~1e-5 against a point spacing of 0.04: rounding noise.
+  for (int i = 1; i < 10; ++i)
+    EXPECT_NEAR(lb(i), la(i), 2e-3 * la(i));
+  EXPECT_NEAR(b.parameters.t, a.parameters.t, 1e-3 * a.parameters.t);
+
+  Cloud::Ptr shuffled(new Cloud(*cloud));
+  std::mt19937 rng(5);
+  std::shuffle(shuffled->begin(), shuffled->end(), rng);
+  const LaplaceOperator c = defaultOperator(shuffled);
+  const Eigen::VectorXd lc = smallestEigenvalues(c, 10);
+  for (int i = 1; i < 10; ++i)
+    EXPECT_NEAR(lc(i), la(i), 1e-9 * la(i));
+  EXPECT_EQ(c.stiffness.nonZeros(), a.stiffness.nonZeros());
+}
+
+// Two concentric spheres (radii 1 and 1.15): the default operator does not couple across the gap,
+// so the spectrum is the union of both spheres' spectra (2 and 2 / 1.15^2, each three times),
+// starting with two zeros. The paper's Euclidean ball mixes them.
+TEST(PointLaplacian, NestedSpheresStayApart)
+{
+  ShapeSample inner = makeSphere(4000, Sampling::kFibonacci, 1, 1.0);
+  const ShapeSample outer = makeSphere(4000, Sampling::kFibonacci, 1, 1.15);
+  inner.cloud += outer.cloud;
+  const Cloud::Ptr cloud = positions(inner);
+  const LaplaceOperator op = defaultOperator(cloud);
+  EXPECT_LT(1.15 - 1.0, op.parameters.delta / 0.55) << "the gap must be within the kernel's reach";
+  EXPECT_EQ(countConnectedComponents(op.stiffness), 2);
+  const Eigen::VectorXd l = smallestEigenvalues(op, 8);
+  EXPECT_LE(l(1), 1e-9);
+  const double outer_band = 2.0 / (1.15 * 1.15);
+  for (int i = 2; i < 5; ++i)
+    EXPECT_NEAR(l(i), outer_band, 0.02 * outer_band);
+  for (int i = 5; i < 8; ++i)
+    EXPECT_NEAR(l(i), 2.0, 0.02 * 2.0);
+
+  PointLaplacian<pcl::PointXYZ> paper;
+  paper.setSheetCoupling(SheetCoupling::kEuclideanBall);
+  const LaplaceOperator mixed = defaultOperator(cloud, &paper);
+  EXPECT_EQ(countConnectedComponents(mixed.stiffness), 1);
+}
+
+TEST(PointLaplacian, ParameterRules)
+{
+  const Cloud::Ptr cloud = positions(makeSphere(1000, Sampling::kFibonacci));
+  PointLaplacian<pcl::PointXYZ> explicit_t;
+  explicit_t.setHeatTime(0.004, 0.3);
+  const LaplaceOperator a = defaultOperator(cloud, &explicit_t);
+  EXPECT_EQ(a.parameters.t, 0.004);
+  EXPECT_EQ(a.parameters.delta, 0.3);
+  EXPECT_EQ(a.parameters.rule, ParameterRule::kExplicit);
+
+  PointLaplacian<pcl::PointXYZ> relative;
+  relative.setRelativeHeatTime(2.0);
+  const LaplaceOperator b = defaultOperator(cloud, &relative);
+  EXPECT_NEAR(b.parameters.t, 2.0 * b.parameters.spacing * b.parameters.spacing, 1e-15);
+  EXPECT_NEAR(b.parameters.delta, 7.0 * std::sqrt(b.parameters.t), 1e-12);
+
+  PointLaplacian<pcl::PointXYZ> paper;
+  paper.setPaperHeatTime(0.1);
+  const LaplaceOperator c = defaultOperator(cloud, &paper);
+  EXPECT_EQ(c.parameters.rule, ParameterRule::kPaper);
+  EXPECT_GT(c.parameters.t, 10.0 * a.parameters.t) << "the paper's t(eps) is much wider";
+}
+
+TEST(PointLaplacian, AutomaticRuleAdaptsToSampling)
+{
+  // Quasi-uniform sampling needs the narrowest kernel, random sampling a wider one.
+  PointLaplacian<pcl::PointXYZ> quasi, random;
+  defaultOperator(positions(makeSphere(4000, Sampling::kFibonacci)), &quasi);
+  defaultOperator(positions(makeSphere(4000, Sampling::kRandom, 2)), &random);
+  EXPECT_EQ(quasi.getHeatTimeSelection().chosen_factor, 0.5);
+  EXPECT_GE(random.getHeatTimeSelection().chosen_factor, 2.0);
+  EXPECT_TRUE(quasi.getHeatTimeSelection().converged);
+}
+
+TEST(PointLaplacian, NonFinitePointsGetNoRow)
+{
+  Cloud::Ptr cloud = positions(makeSphere(1000, Sampling::kFibonacci));
+  (*cloud)[10].x = std::numeric_limits<float>::quiet_NaN();
+  (*cloud)[500].z = std::numeric_limits<float>::infinity();
+  cloud->is_dense = false;
+  const LaplaceOperator op = defaultOperator(cloud);
+  ASSERT_EQ(op.size(), 998);
+  EXPECT_EQ(op.cloud_size, 1000);
+  EXPECT_EQ(std::count(op.point_indices.begin(), op.point_indices.end(), 10), 0);
+  EXPECT_EQ(std::count(op.point_indices.begin(), op.point_indices.end(), 500), 0);
+  EXPECT_TRUE(op.mass.allFinite());
+}
+
+TEST(PointLaplacian, InvalidInputFailsCleanly)
+{
+  PointLaplacian<pcl::PointXYZ> laplacian;
+  LaplaceOperator op;
+  EXPECT_FALSE(laplacian.compute(op)); // no input
+  laplacian.setInputCloud(Cloud::Ptr(new Cloud));
+  EXPECT_FALSE(laplacian.compute(op)); // empty
+  EXPECT_EQ(op.size(), 0);
+
+  Cloud::Ptr cloud = positions(makeSphere(200, Sampling::kFibonacci));
+  laplacian.setInputCloud(cloud);
+  pcl::IndicesPtr subset(new pcl::Indices{1, 2, 3});
+  laplacian.setIndices(subset);
+  EXPECT_FALSE(laplacian.compute(op)); // subsets rejected
+  EXPECT_NE(laplacian.getLastError().find("global"), std::string::npos);
+
+  PointLaplacian<pcl::PointXYZ> bad_normals;
+  bad_normals.setInputCloud(cloud);
+  pcl::PointCloud<pcl::Normal>::Ptr normals(new pcl::PointCloud<pcl::Normal>(10, 1));
+  bad_normals.setInputNormals(normals);
+  EXPECT_FALSE(bad_normals.compute(op)); // size mismatch
+
+  PointLaplacian<pcl::PointXYZ> all_nan;
+  Cloud::Ptr nan_cloud(new Cloud(5, 1, pcl::PointXYZ(NAN, NAN, NAN)));
+  nan_cloud->is_dense = false;
+  all_nan.setInputCloud(nan_cloud);
+  EXPECT_FALSE(all_nan.compute(op));
+}
+
+TEST(PointLaplacian, ThreadCountDoesNotChangeTheOperator)
+{
+  const Cloud::Ptr cloud = positions(makeSphere(3000, Sampling::kRandom, 11));
+  PointLaplacian<pcl::PointXYZ> one, two;
+  one.setNumberOfThreads(1);
+  two.setNumberOfThreads(2);
+  const LaplaceOperator a = defaultOperator(cloud, &one), b = defaultOperator(cloud, &two);
+  ASSERT_EQ(a.stiffness.nonZeros(), b.stiffness.nonZeros());
+  EXPECT_EQ(0, std::memcmp(a.stiffness.valuePtr(), b.stiffness.valuePtr(), sizeof(double) * a.stiffness.nonZeros()));
+  EXPECT_EQ(0, std::memcmp(a.mass.data(), b.mass.data(), sizeof(double) * a.mass.size()));
+}
