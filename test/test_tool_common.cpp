@@ -404,6 +404,12 @@ TEST(ToolCommonFields, AppendKeepsInputFieldsAndReplaces)
     v.row(i) << i * 0.5, -i;
   std::string error;
   ASSERT_TRUE(appendFields(c2, {"h0", "h1"}, v, pcl::PCLPointField::FLOAT32, error)) << error;
+  // Input fields first, in order, then the new ones.
+  std::vector<std::string> order;
+  for (const auto& f : c2.fields)
+    order.push_back(f.name);
+  EXPECT_EQ(order, (std::vector<std::string>{"x", "y", "z", "normal_x", "normal_y", "normal_z", "curvature", "h0",
+                                             "h1"}));
   EXPECT_TRUE(hasNormals(c2));
   EXPECT_TRUE(hasField(c2, "curvature"));
   std::vector<double> h1;

@@ -9,7 +9,7 @@
  *  - outputs are written to a temporary file in the destination directory and renamed over the
  *    destination only on success, so a failed run never leaves a partial file nor touches an
  *    existing output; an output that is the same file as an input is refused;
- *  - the input's fields are kept and new fields are appended (pcl::concatenateFields).
+ *  - the input's fields are kept, in their order, and new fields are appended after them.
  */
 #pragma once
 
@@ -542,6 +542,8 @@ toPointNormal(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointNormal
 
 /** \brief Append (or replace) scalar fields on a cloud, keeping every other input field.
  *
+ * The result keeps the input's fields in their order, packed (padding bytes dropped), followed by
+ * the new fields in the given order.
  * \param[in,out] cloud the cloud; on success it holds its old fields plus the new ones
  * \param[in] names F field names (e.g. "h0", "h1", "area"); a name that already exists is replaced
  * \param[in] values N x F matrix, row i = point i (N = width x height of the cloud)
@@ -580,81 +582,57 @@ appendFields(pcl::PCLPointCloud2& cloud,
   }
   if (!checkLayout(cloud, error))
     return false;
+  // Output layout: the input's fields in their order (minus those being replaced), packed, then
+  // the new fields. Done here rather than with pcl::concatenateFields, which puts the second
+  // cloud's fields first (new fields before x, y, z in the PCD header and in pcl_viewer's keys)
+  // and keeps an old field when its type differs from the new one.
   const std::size_t sz = datatypeSize(datatype);
-  pcl::PCLPointCloud2 extra;
-  extra.width = cloud.width;
-  extra.height = cloud.height;
-  extra.is_bigendian = cloud.is_bigendian;
-  extra.is_dense = cloud.is_dense;
-  extra.point_step = static_cast<std::uint32_t>(sz * names.size());
-  extra.row_step = extra.point_step * extra.width;
+  pcl::PCLPointCloud2 out;
+  out.header = cloud.header;
+  out.width = cloud.width;
+  out.height = cloud.height;
+  out.is_bigendian = cloud.is_bigendian;
+  out.is_dense = cloud.is_dense;
+  std::vector<const pcl::PCLPointField*> kept;
+  std::uint32_t step = 0;
+  for (const auto& f : cloud.fields) {
+    if (std::find(names.begin(), names.end(), f.name) != names.end())
+      continue;
+    pcl::PCLPointField g = f;
+    g.offset = step;
+    step += static_cast<std::uint32_t>(datatypeSize(f.datatype) * std::max<std::uint32_t>(f.count, 1));
+    out.fields.push_back(g);
+    kept.push_back(&f);
+  }
+  const std::uint32_t first_new = step;
   for (std::size_t k = 0; k < names.size(); ++k) {
     pcl::PCLPointField f;
     f.name = names[k];
-    f.offset = static_cast<std::uint32_t>(k * sz);
+    f.offset = step;
     f.datatype = datatype;
     f.count = 1;
-    extra.fields.push_back(f);
+    out.fields.push_back(f);
+    step += static_cast<std::uint32_t>(sz);
   }
-  extra.data.resize(static_cast<std::size_t>(n) * extra.point_step);
-  for (std::size_t i = 0; i < n; ++i)
+  out.point_step = step;
+  out.row_step = step * out.width;
+  out.data.resize(static_cast<std::size_t>(n) * step);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint8_t* dst = out.data.data() + i * step;
+    for (std::size_t k = 0; k < kept.size(); ++k) {
+      const std::size_t len = datatypeSize(kept[k]->datatype) * std::max<std::uint32_t>(kept[k]->count, 1);
+      std::memcpy(dst + out.fields[k].offset, cloud.data.data() + i * cloud.point_step + kept[k]->offset, len);
+    }
     for (std::size_t k = 0; k < names.size(); ++k) {
-      std::uint8_t* dst = extra.data.data() + i * extra.point_step + k * sz;
       const double v = values(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k));
+      std::uint8_t* p = dst + first_new + k * sz;
       if (datatype == pcl::PCLPointField::FLOAT32) {
         const float f = static_cast<float>(v);
-        std::memcpy(dst, &f, 4);
+        std::memcpy(p, &f, 4);
       }
       else
-        std::memcpy(dst, &v, 8);
+        std::memcpy(p, &v, 8);
     }
-
-  // Fields being replaced are removed first: pcl::concatenateFields would otherwise keep the
-  // old field when its type differs from the new one.
-  pcl::PCLPointCloud2 base;
-  bool replacing = false;
-  for (const auto& nm : names)
-    replacing = replacing || hasField(cloud, nm);
-  if (replacing) {
-    base.header = cloud.header;
-    base.width = cloud.width;
-    base.height = cloud.height;
-    base.is_bigendian = cloud.is_bigendian;
-    base.is_dense = cloud.is_dense;
-    std::vector<const pcl::PCLPointField*> kept;
-    std::uint32_t step = 0;
-    for (const auto& f : cloud.fields) {
-      if (std::find(names.begin(), names.end(), f.name) != names.end())
-        continue;
-      pcl::PCLPointField g = f;
-      g.offset = step;
-      step += static_cast<std::uint32_t>(datatypeSize(f.datatype) * std::max<std::uint32_t>(f.count, 1));
-      base.fields.push_back(g);
-      kept.push_back(&f);
-    }
-    base.point_step = step;
-    base.row_step = step * base.width;
-    base.data.resize(static_cast<std::size_t>(n) * step);
-    for (std::size_t i = 0; i < n; ++i)
-      for (std::size_t k = 0; k < kept.size(); ++k) {
-        const std::size_t len = datatypeSize(kept[k]->datatype) * std::max<std::uint32_t>(kept[k]->count, 1);
-        std::memcpy(base.data.data() + i * step + base.fields[k].offset,
-                    cloud.data.data() + i * cloud.point_step + kept[k]->offset,
-                    len);
-      }
-  }
-  pcl::PCLPointCloud2 out;
-  bool ok = false;
-  if (cloud.fields.empty() || (replacing && base.fields.empty())) {
-    out = extra;
-    out.header = cloud.header;
-    ok = true;
-  }
-  else
-    ok = pcl::concatenateFields(replacing ? base : cloud, extra, out);
-  if (!ok) {
-    error = "appendFields: pcl::concatenateFields failed";
-    return false;
   }
   cloud = std::move(out);
   return true;
