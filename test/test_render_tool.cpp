@@ -533,7 +533,7 @@ protected:
     return readPng(png.string());
   }
 
-  /// Expect a failure: exit code 1, exactly one "Error:" line (and, with -quiet, no other line).
+  /// Expect a failure, with and without -quiet: exit code 1, exactly one "Error:" line, last.
   void
   expectFailure(const std::string& args, const std::string& reason_fragment)
   {
@@ -545,6 +545,10 @@ protected:
       for (const std::string& l : lines)
         errors += l.rfind("Error: ", 0) == 0 ? 1 : 0;
       EXPECT_EQ(errors, 1) << args << "\n" << r.err;
+      // The reason is the last line (timings of stages that finished may come before it); with
+      // -quiet it is the only one.
+      ASSERT_FALSE(lines.empty()) << args;
+      EXPECT_EQ(lines.back().rfind("Error: ", 0), 0u) << args << "\n" << r.err;
       if (quiet) {
         EXPECT_EQ(lines.size(), 1u) << args << "\n" << r.err;
       }
@@ -696,6 +700,43 @@ TEST_F(RenderTool, PositiveFieldGetsTheSequentialMapAndNaNIsGrey)
   const Image holes = render("holes", "-views 4 -size 480x360 -no_legend", "holes.png");
   EXPECT_GT(countNear(holes, pcl_pbmh::kNanColor, 0), 1000u) << "NaN values (z > 0.5) must be grey";
   EXPECT_GT(countNear(holes, pcl_pbmh::divergingColor(0.0), 24), 100u);
+}
+
+TEST_F(RenderTool, IntegerAndDoubleFieldsAreRendered)
+{
+  skipWithoutXvfb();
+  // The same sphere with fields of other PCD types: s (I4, a status-like 0 / 1 / 2 by latitude),
+  // u (U1), d (F8, = z).
+  const int n = 2000;
+  const double golden = 3.14159265358979323846 * (3.0 - std::sqrt(5.0));
+  std::ostringstream pcd;
+  pcd << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z s u d\nSIZE 4 4 4 4 1 8\nTYPE F F F I U F\n"
+      << "COUNT 1 1 1 1 1 1\nWIDTH " << n << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << n
+      << "\nDATA ascii\n";
+  pcd.precision(9);
+  for (int i = 0; i < n; ++i) {
+    const double z = 1.0 - 2.0 * (i + 0.5) / n, r = std::sqrt(1.0 - z * z);
+    pcd << r * std::cos(golden * i) << " " << r * std::sin(golden * i) << " " << z << " "
+        << (z < -0.3 ? 0 : z < 0.3 ? 1 : 2) << " " << static_cast<int>(std::lround(100.0 * (z + 1.0))) << " " << z
+        << "\n";
+  }
+  const fs::path typed = dir_ / "typed.pcd";
+  { std::ofstream(typed) << pcd.str(); }
+  for (const char* field : {"s", "u", "d"}) {
+    const fs::path png = dir_ / (std::string(field) + ".png");
+    const RunResult r = run(quote(typed.string()) + " " + quote(png.string()) + " -field " + field +
+                            " -views 4 -size 320x240 -no_legend");
+    ASSERT_EQ(r.exit_code, 0) << field << ": " << r.err;
+    const Image img = readPng(png.string());
+    const bool diverging = std::string(field) == "d";
+    const pcl_pbmh::Rgb8 lo = diverging ? pcl_pbmh::divergingColor(0.0) : pcl_pbmh::sequentialColor(0.0);
+    const pcl_pbmh::Rgb8 hi = diverging ? pcl_pbmh::divergingColor(1.0) : pcl_pbmh::sequentialColor(1.0);
+    EXPECT_GT(countNear(img, lo, 24), 50u) << field;
+    EXPECT_GT(countNear(img, hi, 24), 50u) << field;
+  }
+  // The three status values are exactly the two ends and the centre of the sequential map.
+  const Image s = readPng((dir_ / "s.png").string());
+  EXPECT_GT(countNear(s, pcl_pbmh::sequentialColor(0.5), 0), 500u);
 }
 
 TEST_F(RenderTool, BadInputFailsWithOneLineAndLeavesTheOutputUntouched)

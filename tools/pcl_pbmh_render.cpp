@@ -98,6 +98,15 @@ printHelp(const char* program)
   print_info("  xvfb-run -a -s \"-screen 0 1280x1024x24\" %s ...\n", program);
 }
 
+/// Print the one-line reason and exit 1 at once: std::exit skips the destructors of main's
+/// locals, so the running StageTimer does not add a timing line after the error.
+[[noreturn]] void
+die(const std::string& reason)
+{
+  tools::fail(reason);
+  std::exit(1);
+}
+
 bool
 endsWithIgnoringCase(const std::string& s, const std::string& suffix)
 {
@@ -329,73 +338,73 @@ main(int argc, char** argv)
                                                "-percentile", "-point_size", "-title"};
   std::string error;
   if (!tools::checkOptions(argc, argv, value_options, {"-no_legend"}, error))
-    return tools::fail(error);
+    die(error);
   const std::vector<std::string> files = tools::positionalArguments(argc, argv, value_options);
   if (files.size() != 2 || !tools::hasPcdExtension(files[0]) || !endsWithIgnoringCase(files[1], ".png"))
-    return tools::fail("usage: pcl_pbmh_render IN.pcd OUT.png -field NAME [-views K] [-size WxH] (see -h)");
+    die("usage: pcl_pbmh_render IN.pcd OUT.png -field NAME [-views K] [-size WxH] (see -h)");
   const std::string& in_path = files[0];
   const std::string& out_path = files[1];
 
   // ---- options ----
   std::string field;
   if (tools::parseString(argc, argv, "-field", field) != tools::ParseResult::kOk || field.empty())
-    return tools::fail("option -field NAME is required (the field to render)");
+    die("option -field NAME is required (the field to render)");
   std::int64_t views = kDefaultViews;
   if (tools::parseInt64(argc, argv, "-views", views, 1, kMaxViews, error) == tools::ParseResult::kError)
-    return tools::fail(error);
+    die(error);
   int width = kDefaultWidth, height = kDefaultHeight;
   std::string text;
   if (tools::parseString(argc, argv, "-size", text) == tools::ParseResult::kOk &&
       !parseSize(text, width, height, error))
-    return tools::fail(error);
+    die(error);
   std::string map_name = "auto";
   tools::parseString(argc, argv, "-map", map_name);
   pcl_pbmh::ColorMapKind kind = pcl_pbmh::ColorMapKind::kDiverging;
   if (map_name != "auto" && !pcl_pbmh::parseColorMapKind(map_name, kind))
-    return tools::fail("option -map: '" + map_name + "' is not auto, diverging or sequential");
+    die("option -map: '" + map_name + "' is not auto, diverging or sequential");
   bool explicit_range = false;
   double range_lo = 0.0, range_hi = 0.0;
   if (tools::parseString(argc, argv, "-range", text) == tools::ParseResult::kOk) {
     if (!parseRange(text, range_lo, range_hi, error))
-      return tools::fail(error);
+      die(error);
     explicit_range = true;
   }
   double percentile = kDefaultPercentile;
   if (tools::parseDouble(argc, argv, "-percentile", percentile, 0.0, 100.0, error) == tools::ParseResult::kError)
-    return tools::fail(error);
+    die(error);
   if (!(percentile > 50.0))
-    return tools::fail("option -percentile: " + formatValue(percentile) + " is out of range (50, 100]");
+    die("option -percentile: " + formatValue(percentile) + " is out of range (50, 100]");
   std::int64_t point_size_option = 0;
   if (tools::parseInt64(argc, argv, "-point_size", point_size_option, 1, kMaxPointSize, error) ==
       tools::ParseResult::kError)
-    return tools::fail(error);
+    die(error);
   const bool legend = !pcl::console::find_switch(argc, argv, "-no_legend");
   std::string title = field + "  (" + std::filesystem::path(in_path).filename().string() + ")";
   tools::parseString(argc, argv, "-title", title);
 
   if (!checkOutputPath(out_path, in_path, error))
-    return tools::fail(error);
+    die(error);
 
   // ---- load ----
   tools::StageTimer timer(common.quiet);
   timer.start("load");
   pcl::PCLPointCloud2 cloud;
   if (!tools::loadCloud(in_path, cloud, error))
-    return tools::fail(error);
+    die(error);
   const int fi = tools::fieldIndex(cloud, field);
   if (fi < 0) {
     std::string names;
     for (const auto& f : cloud.fields)
       names += (names.empty() ? "" : " ") + f.name;
-    return tools::fail(in_path + ": unknown field '" + field + "' (fields: " + names + ")");
+    die(in_path + ": unknown field '" + field + "' (fields: " + names + ")");
   }
   if (cloud.fields[fi].count != 1)
-    return tools::fail(in_path + ": field '" + field + "' has COUNT " + std::to_string(cloud.fields[fi].count) +
+    die(in_path + ": field '" + field + "' has COUNT " + std::to_string(cloud.fields[fi].count) +
                        "; only scalar fields (COUNT 1) can be rendered");
   Eigen::Matrix3Xd xyz;
   std::vector<double> values;
   if (!tools::toMatrix3Xd(cloud, xyz, error) || !tools::getFieldAsDouble(cloud, field, values, error))
-    return tools::fail(in_path + ": " + error);
+    die(in_path + ": " + error);
 
   // ---- prepare: finite points, colours, frame, spacing ----
   timer.start("prepare");
@@ -405,7 +414,7 @@ main(int argc, char** argv)
     if (xyz.col(i).allFinite())
       kept.push_back(i);
   if (kept.empty())
-    return tools::fail(in_path + ": no point has finite x, y, z");
+    die(in_path + ": no point has finite x, y, z");
   std::vector<double> kept_values(kept.size());
   Eigen::Matrix3Xd points(3, static_cast<Eigen::Index>(kept.size()));
   for (std::size_t k = 0; k < kept.size(); ++k) {
@@ -415,7 +424,7 @@ main(int argc, char** argv)
   const std::size_t nan_values = static_cast<std::size_t>(
       std::count_if(kept_values.begin(), kept_values.end(), [](double v) { return !std::isfinite(v); }));
   if (nan_values == kept_values.size())
-    return tools::fail(in_path + ": field '" + field + "' has no finite value on the finite points");
+    die(in_path + ": field '" + field + "' has no finite value on the finite points");
 
   if (map_name == "auto")
     kind = pcl_pbmh::suggestColorMapKind(kept_values);
@@ -427,7 +436,7 @@ main(int argc, char** argv)
     const bool ok = explicit_range ? colormap.setRange(kind, range_lo, range_hi)
                                    : colormap.fit(kind, kept_values, percentile);
     if (!ok)
-      return tools::fail("cannot fit a colour range to field '" + field + "'");
+      die("cannot fit a colour range to field '" + field + "'");
   }
 
   const Frame frame = principalFrame(points);
@@ -457,7 +466,7 @@ main(int argc, char** argv)
   // ---- render ----
   const char* display = std::getenv("DISPLAY");
   if (display == nullptr || display[0] == '\0')
-    return tools::fail("no X display (DISPLAY is unset): run under xvfb-run -a -s \"-screen 0 1280x1024x24\"");
+    die("no X display (DISPLAY is unset): run under xvfb-run -a -s \"-screen 0 1280x1024x24\"");
   timer.start("render");
   const Layout layout = layoutFor(static_cast<int>(views), width, height, legend);
   const double legend_fraction = static_cast<double>(layout.legend_height) / height;
@@ -514,7 +523,7 @@ main(int argc, char** argv)
 
     vtkRenderer* renderer = vtkRenderer::SafeDownCast(renderers->GetItemAsObject(viewport));
     if (renderer == nullptr)
-      return tools::fail("internal error: viewport " + std::to_string(viewport) + " has no renderer");
+      die("internal error: viewport " + std::to_string(viewport) + " has no renderer");
     vtkCamera* camera = renderer->GetActiveCamera();
     camera->ParallelProjectionOn();
     camera->SetFocalPoint(0.0, 0.0, 0.0); // the box centre (coordinates are centred)
@@ -537,7 +546,7 @@ main(int argc, char** argv)
     viewer.setBackgroundColor(1.0, 1.0, 1.0, viewport);
     vtkRenderer* renderer = vtkRenderer::SafeDownCast(renderers->GetItemAsObject(viewport));
     if (renderer == nullptr)
-      return tools::fail("internal error: legend viewport has no renderer");
+      die("internal error: legend viewport has no renderer");
 
     const int entries = 256;
     const std::vector<pcl_pbmh::Rgb8> table = colormap.table(entries);
@@ -595,7 +604,7 @@ main(int argc, char** argv)
   window->Render();
   const int* rendered_size = window->GetSize();
   if (rendered_size[0] != width || rendered_size[1] != height)
-    return tools::fail("the render window is " + std::to_string(rendered_size[0]) + "x" +
+    die("the render window is " + std::to_string(rendered_size[0]) + "x" +
                        std::to_string(rendered_size[1]) + ", not the requested " + std::to_string(width) + "x" +
                        std::to_string(height));
 
@@ -607,7 +616,7 @@ main(int argc, char** argv)
   int dims[3] = {0, 0, 0};
   grab->GetOutput()->GetDimensions(dims);
   if (dims[0] != width || dims[1] != height)
-    return tools::fail("captured image is " + std::to_string(dims[0]) + "x" + std::to_string(dims[1]) +
+    die("captured image is " + std::to_string(dims[0]) + "x" + std::to_string(dims[1]) +
                        ", not the requested " + std::to_string(width) + "x" + std::to_string(height));
 
   // ---- write: PNG encoded in memory, then written to a temporary file and renamed ----
@@ -618,13 +627,13 @@ main(int argc, char** argv)
   png->Write();
   vtkUnsignedCharArray* bytes = png->GetResult();
   if (png->GetErrorCode() != 0 || bytes == nullptr || bytes->GetNumberOfValues() == 0)
-    return tools::fail(out_path + ": PNG encoding failed");
+    die(out_path + ": PNG encoding failed");
   const auto write = [bytes](std::ostream& os) {
     os.write(reinterpret_cast<const char*>(bytes->GetPointer(0)), static_cast<std::streamsize>(bytes->GetNumberOfValues()));
     return static_cast<bool>(os);
   };
   if (!tools::writeFileAtomic(out_path, write, in_path, error))
-    return tools::fail(error);
+    die(error);
   timer.stop();
 
   if (!common.quiet) {
