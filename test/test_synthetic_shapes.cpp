@@ -301,6 +301,61 @@ TEST(SyntheticShapes, EightOnSurfaceWithDensityRatio)
   EXPECT_FALSE(bitwiseEqual(makeEight(400, 2.0, 8), makeEight(400, 2.0, 9)));
 }
 
+namespace {
+
+/// Gaussian curvature of the implicit surface F = 0 at p: grad^T adj(Hess) grad / |grad|^4
+/// (Hessian by central differences of the analytic gradient).
+double
+eightGaussianCurvature(const Eigen::Vector3d& p)
+{
+  Eigen::Vector3d g;
+  eightImplicit(p, &g);
+  Eigen::Matrix3d H;
+  const double h = 1e-5;
+  for (int k = 0; k < 3; ++k) {
+    Eigen::Vector3d e = Eigen::Vector3d::Zero(), gp, gm;
+    e[k] = h;
+    eightImplicit(p + e, &gp);
+    eightImplicit(p - e, &gm);
+    H.col(k) = (gp - gm) / (2 * h);
+  }
+  H = 0.5 * (H + H.transpose()).eval();
+  Eigen::Matrix3d adj;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      const int i1 = (i + 1) % 3, i2 = (i + 2) % 3, j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+      adj(j, i) = H(i1, j1) * H(i2, j2) - H(i1, j2) * H(i2, j1);
+    }
+  return g.dot(adj * g) / std::pow(g.squaredNorm(), 2);
+}
+
+} // namespace
+
+TEST(SyntheticShapes, EightIsGenusTwoByGaussBonnet)
+{
+  // Integral of K dA = 2 pi chi = -4 pi for genus 2. The samples are area-uniform, so the integral
+  // is area * mean K; the area comes from the volume of a thin shell |F| / |grad F| < tau
+  // (Monte Carlo, 2 tau area). Genus 1 would give 0, genus 3 -8 pi.
+  const std::size_t n = 5000;
+  const ShapeSample s = makeEight(n, 1.0, 1);
+  ASSERT_EQ(s.cloud.size(), n);
+  double sum_k = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    sum_k += eightGaussianCurvature(pos(s, i));
+  std::mt19937_64 g(5);
+  auto u = [&]() { return 2.0 * static_cast<double>(g() >> 11) * 0x1.0p-53 - 1.0; };
+  const double tau = 0.005, bx = 1.7, by = 1.0, bz = 0.7;
+  const std::size_t trials = 3000000;
+  std::size_t in = 0;
+  for (std::size_t i = 0; i < trials; ++i) {
+    Eigen::Vector3d grad;
+    const double f = eightImplicit(Eigen::Vector3d(bx * u(), by * u(), bz * u()), &grad);
+    in += std::abs(f) < tau * grad.norm();
+  }
+  const double area = 8 * bx * by * bz * static_cast<double>(in) / trials / (2 * tau);
+  EXPECT_NEAR(area * sum_k / n, -4 * kPi, 0.05 * 4 * kPi) << "area " << area;
+}
+
 TEST(SyntheticShapes, FlatSquare)
 {
   const ShapeSample s = makeSquare();

@@ -111,7 +111,8 @@ makeTorus(std::size_t n, Sampling sampling, std::uint64_t seed = 1, double major
  * E = (x / a)^2 + (y / b)^2 - 1 (the outer ellipse), psi(X, Y) = (rho^2 - X^2 - Y^2) /
  * (rho^2 + X^2 + Y^2) (negative outside a hole of radius rho), and a = 1.6, b = 0.9, c = 0.7,
  * rho = 0.35, s = 0.6. The surface F = 0 is the double cover z = +-s sqrt(-E psi psi) of the
- * planar region "ellipse minus two disks": closed, smooth (grad F != 0 on it), genus 2, symmetric
+ * planar region "ellipse minus two disks": closed, smooth (grad F != 0 on it), genus 2 (the
+ * tests check Gauss-Bonnet, integral of K dA = -4 pi, to 5 %), symmetric
  * under x -> -x, y -> -y and z -> -z. F < 0 inside, so grad F points outward.
  * \param[in] p a point
  * \param[out] gradient if not null, grad F at p
