@@ -267,7 +267,8 @@ viewsFor(const Frame& f, int count)
   return std::vector<View>(all.begin(), all.begin() + count);
 }
 
-/// Median distance from a point to its nearest other point (sampled for large clouds).
+/// 90th percentile of the distance from a point to its nearest other point (sampled for large
+/// clouds).
 double
 samplingSpacing(const pcl::PointCloud<pcl::PointXYZ>::Ptr& cloud, double fallback)
 {
@@ -292,8 +293,11 @@ samplingSpacing(const pcl::PointCloud<pcl::PointXYZ>::Ptr& cloud, double fallbac
   }
   if (d.empty())
     return fallback;
-  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-  return d[d.size() / 2];
+  // The 90th percentile rather than the median: where the density varies, the sparse parts
+  // need the larger points (a 3:1 density ratio left holes with the median).
+  const std::size_t q = d.size() * 9 / 10;
+  std::nth_element(d.begin(), d.begin() + q, d.end());
+  return d[q];
 }
 
 std::string
