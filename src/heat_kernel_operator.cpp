@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include <omp.h>
@@ -59,6 +60,15 @@ struct SheetTest
     return offset <= d2 * inv2delta + std::sqrt(d2) * slack;
   }
 };
+
+/// The q-quantile (0..1) by nearest rank.
+double
+percentile(std::vector<double> v, double q)
+{
+  const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
 
 unsigned int
 resolveThreads(unsigned int num_threads)
@@ -120,6 +130,7 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       (*cloud)[i].getVector3fMap() = (points.col(i) - origin).cast<float>();
     pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
     tree.setInputCloud(cloud);
+    // NaN marks a sample whose kernel is cut by a boundary at that t (excluded, see below).
     std::vector<std::vector<double>> errors(candidates, std::vector<double>(samples, 0.0));
     const double search_radius = max_radius * (1.0 + 1e-6) + 1e-6 * spacing;
 #pragma omp parallel num_threads(resolveThreads(0))
@@ -138,6 +149,7 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
           const SheetTest coupled{points, normals, 1.0 / (2.0 * std::sqrt(delta2)),
                                   options.coupling == SheetCoupling::kNormalConsistent};
           double m0 = 0.0;
+          Eigen::Vector3d m1 = Eigen::Vector3d::Zero();
           Eigen::Matrix3d m2 = Eigen::Matrix3d::Zero();
           for (std::size_t q = 0; q < nn.size(); ++q) {
             const Eigen::Vector3d d = points.col(nn[q]) - points.col(i);
@@ -145,21 +157,25 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
             if (d2 > delta2 || !coupled(i, nn[q], d2))
               continue;
             const double g = areas(nn[q]) * std::exp(-d2 / (4.0 * t)) / (4.0 * M_PI * t);
+            const Eigen::Vector3d dt = tangent * d;
             m0 += g;
-            m2 += (g / (2.0 * t)) * (d * d.transpose());
+            m1 += g * dt;
+            m2 += g * (dt * dt.transpose());
           }
           const double u = c * c / 4.0;
           const double m0_expected = 1.0 - std::exp(-u);
-          const double m2_expected = truncatedSecondMomentFraction(u);
-          // Second-moment tensor against 2t per tangent direction: catches anisotropic sampling
-          // (a lattice finer along one axis) that the isotropic moment would average away.
-          const Eigen::Matrix3d deviation = m2 / m2_expected - tangent;
-          const double tensor_error =
-              Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(deviation, Eigen::EigenvaluesOnly)
-                  .eigenvalues()
-                  .cwiseAbs()
-                  .maxCoeff();
-          errors[k][s] = std::max(std::abs(m0 / m0_expected - 1.0), tensor_error);
+          // Anisotropy of the tangent second-moment tensor: 0 for the continuous kernel on any
+          // smooth surface to first order (curvature changes its size by O(t kappa^2), not its
+          // shape on a sphere), but large when the sampling is too coarse along one direction
+          // (a lattice finer along one axis) or too irregular for the kernel.
+          const Eigen::Vector3d e =
+              Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m2, Eigen::EigenvaluesOnly).eigenvalues();
+          const double anisotropy = (e(2) - e(1)) / std::max(e(2) + e(1), std::numeric_limits<double>::min());
+          // A kernel cut by a boundary has its centroid displaced by ~1.1 sqrt(t) (half-plane);
+          // no t fixes such a point, so it does not vote. Interior quadrature noise stays far below.
+          const bool cut_by_boundary = m1.norm() > 0.3 * std::sqrt(t) * m0;
+          errors[k][s] = cut_by_boundary ? std::numeric_limits<double>::quiet_NaN()
+                                         : std::max(std::abs(m0 / m0_expected - 1.0), anisotropy);
         }
       }
     }
@@ -170,7 +186,12 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     int chosen = candidates - 1;
     bool converged = false;
     for (int k = 0; k < candidates; ++k) {
-      const double e = median(errors[k]);
+      std::vector<double> voting;
+      voting.reserve(errors[k].size());
+      for (double e : errors[k])
+        if (!std::isnan(e))
+          voting.push_back(e);
+      const double e = voting.empty() ? std::numeric_limits<double>::infinity() : percentile(voting, 0.9);
       if (selection)
         selection->moment_error.push_back(e);
       if (!converged && e <= options.moment_tolerance) {

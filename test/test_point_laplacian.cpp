@@ -40,13 +40,16 @@ TEST(PointLaplacian, PaperCylinderVSquaredIsTwo)
   const Eigen::VectorXd Lf = op.apply(v.array().square().matrix());
   double sum = 0.0;
   int count = 0;
-  for (Eigen::Index i = 0; i < v.size(); ++i)
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
     if (v(i) >= 0.5 && v(i) <= 3.5) {
       sum += std::abs(Lf(i) - 2.0);
       ++count;
     }
+  }
   ASSERT_GT(count, 60000);
   EXPECT_LE(sum / count, 1e-3) << "t = " << op.parameters.t << ", h = " << op.parameters.spacing;
+  std::printf("cylinder: t = %.3g h^2, mean |Lf - 2| = %.3g\n",
+              op.parameters.t / (op.parameters.spacing * op.parameters.spacing), sum / count);
 }
 
 // Unit sphere, f = z: L z = -2 z within 1 % (M-weighted L2) on a Fibonacci 4,000 cloud.

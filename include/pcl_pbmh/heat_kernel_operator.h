@@ -50,7 +50,7 @@ struct HeatKernelOptions
   SheetCoupling coupling = SheetCoupling::kNormalConsistent;
   /// Automatic rule: candidates t = c h^2, c = 0.5 * sqrt(2)^k, k = 0..6 (0.5 ... 4); the first
   /// whose kernel moments pass `moment_tolerance` is used.
-  double moment_tolerance = 0.01;
+  double moment_tolerance = 0.025;
   /// Automatic rule: number of points on which the moments are measured (deterministic stride).
   int moment_samples = 2000;
 };
@@ -59,7 +59,7 @@ struct HeatKernelOptions
 struct HeatTimeSelection
 {
   std::vector<double> factors;      ///< candidate c (t = c h^2)
-  std::vector<double> moment_error; ///< median over the samples of the moment error at c
+  std::vector<double> moment_error; ///< 90th percentile over the samples of the moment error at c
   double chosen_factor = 0.0;
   bool converged = true; ///< false if no candidate passed (the largest is used)
 };
@@ -72,15 +72,19 @@ spacingFromAreas(const Eigen::VectorXd& areas);
  *  spacingFromAreas.
  *
  * Automatic rule: for each candidate t, on up to `moment_samples` points, measure the discrete
- * kernel mass m0 = sum_j A_j G_t(p_i, p_j) and second-moment tensor
- * M2 = sum_j A_j d_ij d_ij^T G_t(p_i, p_j) / 2t (G_t = exp(-r^2/4t) / 4 pi t, self included,
- * truncated at delta, pairs filtered by the sheet coupling rule), whose continuous values on a
- * smooth surface are 1 and the tangent projector I - n n^T (minus the known truncation loss).
- * The error of a point is max(|m0 - 1|, |eig(M2 - (I - n n^T))|_max) (truncation-compensated);
- * the tensor form catches anisotropic sampling (a lattice finer along one axis), which the scalar
- * moment would average away;
- * the smallest t whose median error is within `moment_tolerance` wins. The median ignores boundary
- * points, whose kernels are cut by the boundary whatever t is. Scale, rotation and translation
+ * kernel mass m0 = sum_j A_j G_t(p_i, p_j) (G_t = exp(-r^2/4t) / 4 pi t, self included, truncated
+ * at delta, pairs filtered by the sheet coupling rule) and the tangent second-moment tensor
+ * M2 = sum_j A_j G_t (P d_ij)(P d_ij)^T with P = I - n n^T. In the continuum m0 = 1 (minus the known
+ * truncation loss) and M2 is isotropic in the tangent plane on any smooth surface to first order;
+ * both quantities are chosen because curvature barely changes them (the size of M2 shrinks by
+ * O(t kappa^2), which is why it is not tested: on a 1,000-point sphere that alone is 1.3 %).
+ * The error of a point is max(|m0 - 1|, (e_max - e_mid) / (e_max + e_mid)) with e the eigenvalues of
+ * M2: the anisotropy catches sampling too coarse along one direction (a lattice finer along one
+ * axis) and too irregular for the kernel;
+ * the smallest t whose 90th-percentile error is within `moment_tolerance` wins. A high percentile,
+ * not the median, so that the sparsest tenth of a non-uniform cloud is resolved too. Points whose
+ * kernel is cut by a boundary (kernel centroid displaced by more than 0.3 sqrt(t) in the tangent
+ * plane; a half-plane displaces it by 1.13 sqrt(t)) do not vote: no t would fix them. Scale, rotation and translation
  * invariant: everything is measured in units of h.
  */
 void
