@@ -203,6 +203,22 @@ enum class InvalidCellPolicy : std::int32_t {
   kCloseAtSite = 2,
 };
 
+/** \brief How a neighbour q of p is placed in p's tangent plane before clipping.
+ *
+ * Measured on unit spheres (docs/VORONOI_AREA.md): the orthogonal projection of the paper shrinks
+ * every neighbour distance by ~theta^2/6 (theta = angle subtended), so cells and the total area come
+ * out too small by ~h^2/3R^2 (-0.41 % on a 1,000-point Fibonacci sphere, -0.10 % at 4,000), which
+ * biases every eigenvalue up by as much. Keeping the 3D distance (chord) loses only theta^2/24:
+ * -0.045 % and -0.008 %. It also makes the certificate exact: a neighbour's distance in the plane is
+ * its 3D distance, so nearest-first in 3D is nearest-first in the plane. On a plane both agree.
+ */
+enum class TangentProjection : std::int32_t {
+  /// q' = orthogonal projection of q - p onto the tangent plane (paper section 3.3, step 2).
+  kOrthogonal = 0,
+  /// q' = the direction of the orthogonal projection, at the 3D distance |q - p| (the default).
+  kDistancePreserving = 1,
+};
+
 /** \brief Name of a policy ("mean_of_valid", "clip_to_disc", "close_at_site"). */
 inline const char*
 invalidCellPolicyName(InvalidCellPolicy p)
@@ -381,6 +397,18 @@ public:
     return slim_threshold_;
   }
 
+  /** \brief How neighbours are placed in the tangent plane (default kDistancePreserving). */
+  void
+  setTangentProjection(TangentProjection projection)
+  {
+    projection_ = projection;
+  }
+  TangentProjection
+  getTangentProjection() const
+  {
+    return projection_;
+  }
+
   /** \brief View point towards which estimated normals are flipped (default origin). */
   void
   setViewPoint(float vpx, float vpy, float vpz)
@@ -525,6 +553,7 @@ private:
   InvalidCellPolicy policy_ = InvalidCellPolicy::kCloseAtSite;
   double duplicate_tolerance_ = 1e-6;
   double slim_threshold_ = 1e-3;
+  TangentProjection projection_ = TangentProjection::kDistancePreserving;
   Eigen::Vector3d viewpoint_ = Eigen::Vector3d::Zero();
   unsigned int num_threads_ = 0;
 

@@ -402,10 +402,16 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computePoint(int i,
         break;
       }
       prev_d2 = nb.d2;
-      const double x = nb.x * u.x() + nb.y * u.y() + nb.z * u.z();
-      const double y = nb.x * v.x() + nb.y * v.y() + nb.z * v.z();
+      double x = nb.x * u.x() + nb.y * u.y() + nb.z * u.z();
+      double y = nb.x * v.x() + nb.y * v.y() + nb.z * v.z();
       if (x == 0.0 && y == 0.0)
         continue; // projects onto the site itself: no bisector exists
+      if (projection_ == TangentProjection::kDistancePreserving) {
+        // Same direction in the plane, at the 3D distance (see TangentProjection).
+        const double scale = std::sqrt(nb.d2 / (x * x + y * y));
+        x *= scale;
+        y *= scale;
+      }
       cell.clipBisector(x, y, nb.index);
     }
     if (!certified) {
