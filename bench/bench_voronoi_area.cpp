@@ -91,6 +91,14 @@ squareLattice(int n)
 }
 
 double
+cpuSeconds()
+{
+  rusage u;
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + 1e-6 * u.ru_utime.tv_usec + u.ru_stime.tv_sec + 1e-6 * u.ru_stime.tv_usec;
+}
+
+double
 peakRssMiB()
 {
   rusage u;
@@ -126,11 +134,13 @@ benchOne(const char* kind, const Cloud::Ptr& cloud, unsigned threads, bool pcl_r
   }
 
   // Our exact kd-tree: build, then a bare 16-NN pass in tree order for reference.
+  const double cpu0 = cpuSeconds();
   w.reset();
   pcl_pbmh::ExactKdTreeSearch<pcl::PointXYZ>::Ptr tree(new pcl_pbmh::ExactKdTreeSearch<pcl::PointXYZ>);
   tree->setNumberOfThreads(threads);
   tree->setInputCloud(cloud);
   const double t_tree = w.getTimeSeconds();
+  const double cpu_tree = cpuSeconds() - cpu0;
   w.reset();
   const std::vector<int>& ids = tree->tree().idsInTreeOrder();
 #pragma omp parallel num_threads(threads) reduction(+ : checksum)
@@ -152,12 +162,14 @@ benchOne(const char* kind, const Cloud::Ptr& cloud, unsigned threads, bool pcl_r
   est.setSearchMethod(tree); // already built: compute() reuses it
   est.setNumberOfThreads(threads);
   pcl::PointCloud<pcl_pbmh::PointVoronoiArea> out;
+  const double cpu1 = cpuSeconds();
   w.reset();
   est.compute(out);
   const double t_cells = w.getTimeSeconds();
+  const double cpu_cells = cpuSeconds() - cpu1;
   const auto& c = est.getStatusCounts();
-  std::printf("%-9s n=%7d | tree %.3f knn16 %.3f compute %.3f TOTAL %.3f s", kind, n, t_tree,
-              t_knn, t_cells, t_tree + t_cells);
+  std::printf("%-9s n=%7d | wall: tree %.3f knn16 %.3f compute %.3f TOTAL %.3f s | cpu: tree+compute %.3f s",
+              kind, n, t_tree, t_knn, t_cells, t_tree + t_cells, cpu_tree + cpu_cells);
   if (pcl_reference)
     std::printf(" | pcl tree %.3f knn16 %.3f", t_pcl_tree, t_pcl_knn);
   std::printf(" | valid %zu slim %zu uncert %zu open %zu grown %zu | A/4pi-1 %+.2e | peak RSS %.0f MiB%s\n",

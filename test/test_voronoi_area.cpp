@@ -5,6 +5,7 @@
 #include <pcl_pbmh/voronoi_area.h>
 
 #include <pcl/common/transforms.h>
+#include <pcl/io/pcd_io.h>
 #include <pcl/search/kdtree.h>
 #include <pcl/point_types.h>
 
@@ -12,10 +13,18 @@
 
 #include <Eigen/Geometry>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <limits>
+#include <string>
 #include <numeric>
 #include <random>
 #include <vector>
@@ -699,4 +708,154 @@ TEST(ExactKdTree, MatchesBruteForce)
     for (int t = 0; t < n; ++t)
       ASSERT_EQ(idx[t], all[t].second);
   }
+}
+
+// ---------------------------------------------------------------- the tool, end to end
+
+namespace {
+
+std::string
+toolPath()
+{
+  const char* dir = std::getenv("PCL_PBMH_TOOL_DIR");
+  return std::string(dir ? dir : ".") + "/pcl_pbmh_voronoi_area";
+}
+
+struct ToolRun
+{
+  int status = -1;
+  std::string output; // stdout + stderr
+};
+
+ToolRun
+runTool(const std::string& args)
+{
+  ToolRun r;
+  const std::string cmd = toolPath() + " " + args + " 2>&1";
+  FILE* f = popen(cmd.c_str(), "r");
+  if (!f)
+    return r;
+  char buf[512];
+  while (std::fgets(buf, sizeof(buf), f))
+    r.output += buf;
+  const int st = pclose(f);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+int
+fieldIndex(const pcl::PCLPointCloud2& c, const std::string& name)
+{
+  for (std::size_t i = 0; i < c.fields.size(); ++i)
+    if (c.fields[i].name == name)
+      return static_cast<int>(i);
+  return -1;
+}
+
+} // namespace
+
+class VoronoiAreaTool : public ::testing::Test
+{
+protected:
+  void
+  SetUp() override
+  {
+    if (!std::filesystem::exists(toolPath()))
+      GTEST_SKIP() << "tool not built: " << toolPath();
+    dir_ = std::filesystem::temp_directory_path() /
+           ("pcl_pbmh_voronoi_tool_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir_);
+  }
+  void
+  TearDown() override
+  {
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+  }
+  std::string
+  path(const std::string& name) const
+  {
+    return (dir_ / name).string();
+  }
+  std::filesystem::path dir_;
+};
+
+TEST_F(VoronoiAreaTool, SphereWithEstimatedNormals)
+{
+  const Cloud::Ptr c = fibonacciSphere(4000);
+  ASSERT_EQ(pcl::io::savePCDFileBinary(path("in.pcd"), *c), 0);
+  const ToolRun r = runTool(path("in.pcd") + " " + path("out.pcd"));
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("total area"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("valid"), std::string::npos);
+  pcl::PCLPointCloud2 out;
+  ASSERT_EQ(pcl::io::loadPCDFile(path("out.pcd"), out), 0);
+  ASSERT_EQ(out.width * out.height, 4000u);
+  // Input fields first, then normals, then the area fields.
+  const std::vector<std::string> expect = {"x", "y", "z", "normal_x", "normal_y", "normal_z",
+                                           "curvature", "area", "sampling_radius", "status",
+                                           "multiplicity"};
+  ASSERT_EQ(out.fields.size(), expect.size());
+  for (std::size_t k = 0; k < expect.size(); ++k)
+    EXPECT_EQ(out.fields[k].name, expect[k]);
+  EXPECT_EQ(out.fields[fieldIndex(out, "area")].datatype, pcl::PCLPointField::FLOAT64);
+  EXPECT_EQ(out.fields[fieldIndex(out, "status")].datatype, pcl::PCLPointField::INT32);
+  pcl::PointCloud<pcl_pbmh::PointVoronoiArea> areas;
+  pcl::fromPCLPointCloud2(out, areas);
+  double total = 0.0;
+  for (const auto& a : areas) {
+    total += a.area;
+    EXPECT_EQ(a.status, 0);
+    EXPECT_EQ(a.multiplicity, 1);
+  }
+  EXPECT_NEAR(total / (4.0 * M_PI), 1.0, 2e-3);
+}
+
+TEST_F(VoronoiAreaTool, InputNormalsAreKeptAndUsed)
+{
+  pcl::PointCloud<pcl::PointNormal> c;
+  for (const auto& p : *fibonacciSphere(2000)) {
+    pcl::PointNormal q;
+    q.x = p.x;
+    q.y = p.y;
+    q.z = p.z;
+    q.normal_x = p.x;
+    q.normal_y = p.y;
+    q.normal_z = p.z;
+    q.curvature = 0.5f;
+    c.push_back(q);
+  }
+  ASSERT_EQ(pcl::io::savePCDFileBinary(path("in.pcd"), c), 0);
+  const ToolRun r = runTool(path("in.pcd") + " " + path("out.pcd") + " -policy mean_of_valid -quiet");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_TRUE(r.output.empty()) << r.output; // -quiet
+  pcl::PCLPointCloud2 out;
+  ASSERT_EQ(pcl::io::loadPCDFile(path("out.pcd"), out), 0);
+  EXPECT_EQ(fieldIndex(out, "curvature"), 6); // the input's own field, kept in place
+  EXPECT_EQ(fieldIndex(out, "area"), 7);
+  pcl::PointCloud<pcl::PointNormal> back;
+  pcl::fromPCLPointCloud2(out, back);
+  EXPECT_FLOAT_EQ(back[10].curvature, 0.5f);
+}
+
+TEST_F(VoronoiAreaTool, FailuresAreOneLineAndNonZero)
+{
+  const ToolRun missing = runTool(path("nope.pcd") + " " + path("out.pcd"));
+  EXPECT_NE(missing.status, 0);
+  EXPECT_NE(missing.output.find("nope.pcd"), std::string::npos) << missing.output;
+  EXPECT_EQ(std::count(missing.output.begin(), missing.output.end(), '\n'), 1) << missing.output;
+  EXPECT_FALSE(std::filesystem::exists(path("out.pcd")));
+
+  ASSERT_EQ(pcl::io::savePCDFileBinary(path("in.pcd"), *fibonacciSphere(100)), 0);
+  const ToolRun bad_policy = runTool(path("in.pcd") + " " + path("out.pcd") + " -policy magic");
+  EXPECT_NE(bad_policy.status, 0);
+  EXPECT_NE(bad_policy.output.find("policy"), std::string::npos);
+  const ToolRun bad_k = runTool(path("in.pcd") + " " + path("out.pcd") + " -k 2");
+  EXPECT_NE(bad_k.status, 0);
+  const ToolRun typo = runTool(path("in.pcd") + " " + path("out.pcd") + " -kk 5");
+  EXPECT_NE(typo.status, 0);
+  const ToolRun help = runTool("-h");
+  EXPECT_EQ(help.status, 0);
+  EXPECT_NE(help.output.find("-policy"), std::string::npos);
+  EXPECT_NE(help.output.find("close_at_site"), std::string::npos);
 }

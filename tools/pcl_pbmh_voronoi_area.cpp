@@ -1,0 +1,266 @@
+/*
+ * pcl_pbmh_voronoi_area: tangent-plane Voronoi cell areas (the PB-MHB mass) of a PCD cloud.
+ *
+ *   pcl_pbmh_voronoi_area IN.pcd OUT.pcd [options]
+ *
+ * Keeps every input field and appends: normal_x normal_y normal_z curvature (F4, only when the
+ * normals were estimated here), area and sampling_radius (F8), status and multiplicity (I4),
+ * as in pcl_pbmh::PointVoronoiArea. Prints the status counts and the total area.
+ */
+#include "tool_common.h"
+
+#include <pcl_pbmh/point_types.h>
+#include <pcl_pbmh/voronoi_area.h>
+
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <vector>
+
+using namespace pcl_pbmh;
+using namespace pcl_pbmh::tools;
+
+namespace {
+
+const std::vector<std::string> kValueOptions = {"-k", "-max_k", "-radius", "-policy", "-threads",
+                                                "-duplicate_tol", "-slim"};
+const std::vector<std::string> kSwitches = {"-estimate_normals"};
+
+struct Options
+{
+  std::int64_t k = 16;
+  std::int64_t max_k = 256;
+  double radius = 0.0;
+  std::string policy = "close_at_site";
+  std::int64_t threads = 0;
+  double duplicate_tol = 1e-6;
+  double slim = 1e-3;
+  bool estimate_normals = false;
+};
+
+void
+printHelp(const char* prog)
+{
+  using pcl::console::print_info;
+  using pcl::console::print_value;
+  const Options d;
+  print_info("Tangent-plane Voronoi cell area of every point (the mass of the PB-MHB operator).\n\n");
+  print_info("Usage: %s IN.pcd OUT.pcd [options]\n\n", prog);
+  print_info("Keeps the input fields and appends normal_x normal_y normal_z curvature (only if the\n"
+             "normals were estimated), area, sampling_radius (double), status, multiplicity (int).\n"
+             "status: 0 valid, 1 open (boundary), 2 slim, 3 uncertified, 4 isolated, 5 non-finite.\n\n");
+  print_info("Options (default in brackets):\n");
+  print_info("  -k K               start neighbourhood (points, itself included), >= 3  [");
+  print_value("%lld", static_cast<long long>(d.k));
+  print_info("]\n  -max_k M           largest neighbourhood certification may grow to  [");
+  print_value("%lld", static_cast<long long>(d.max_k));
+  print_info("]\n  -radius R          start with a ball of radius R instead of k neighbours  [");
+  print_value("off");
+  print_info("]\n  -policy P          area of invalid cells: mean_of_valid (the paper), clip_to_disc,\n"
+             "                     close_at_site  [");
+  print_value("%s", d.policy.c_str());
+  print_info("]\n  -estimate_normals  ignore normals in the input and estimate them (PCA of the kNN)\n"
+             "                     [input normals are used when present]\n");
+  print_info("  -duplicate_tol T   duplicate distance relative to the median k-th neighbour distance  [");
+  print_value("%g", d.duplicate_tol);
+  print_info("]\n  -slim S            closed cells with area < S * pi * r_max^2 are slim  [");
+  print_value("%g", d.slim);
+  print_info("]\n  -threads T         OpenMP threads, 0 = all cores (results do not depend on it)  [");
+  print_value("0");
+  print_info("]\n  -ascii             write ASCII PCD  [binary compressed]\n");
+  print_info("  -quiet             print errors only\n");
+  print_info("  -h, --help         this help\n");
+}
+
+/// Append int32 fields after the existing ones (same-named fields are replaced).
+bool
+appendInt32Fields(pcl::PCLPointCloud2& cloud, const std::vector<std::string>& names,
+                  const std::vector<const std::vector<std::int32_t>*>& values, std::string& error)
+{
+  const std::uint64_t n = pointCount(cloud);
+  for (const auto* v : values)
+    if (v->size() != n) {
+      error = "internal error: field size mismatch";
+      return false;
+    }
+  if (!checkLayout(cloud, error))
+    return false;
+  pcl::PCLPointCloud2 out;
+  out.header = cloud.header;
+  out.width = cloud.width;
+  out.height = cloud.height;
+  out.is_bigendian = cloud.is_bigendian;
+  out.is_dense = cloud.is_dense;
+  std::vector<const pcl::PCLPointField*> kept;
+  std::uint32_t step = 0;
+  for (const auto& f : cloud.fields) {
+    if (std::find(names.begin(), names.end(), f.name) != names.end())
+      continue;
+    pcl::PCLPointField g = f;
+    g.offset = step;
+    step += static_cast<std::uint32_t>(datatypeSize(f.datatype) * std::max<std::uint32_t>(f.count, 1));
+    out.fields.push_back(g);
+    kept.push_back(&f);
+  }
+  const std::uint32_t first_new = step;
+  for (const auto& name : names) {
+    pcl::PCLPointField f;
+    f.name = name;
+    f.offset = step;
+    f.datatype = pcl::PCLPointField::INT32;
+    f.count = 1;
+    out.fields.push_back(f);
+    step += 4;
+  }
+  out.point_step = step;
+  out.row_step = step * out.width;
+  out.data.resize(static_cast<std::size_t>(n) * step);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint8_t* dst = out.data.data() + i * step;
+    for (std::size_t k = 0; k < kept.size(); ++k) {
+      const std::size_t len =
+          datatypeSize(kept[k]->datatype) * std::max<std::uint32_t>(kept[k]->count, 1);
+      std::memcpy(dst + out.fields[k].offset,
+                  cloud.data.data() + i * cloud.point_step + kept[k]->offset, len);
+    }
+    for (std::size_t k = 0; k < names.size(); ++k)
+      std::memcpy(dst + first_new + 4 * k, &(*values[k])[i], 4);
+  }
+  cloud = std::move(out);
+  return true;
+}
+
+bool
+parsePolicy(const std::string& s, InvalidCellPolicy& p)
+{
+  for (auto c : {InvalidCellPolicy::kMeanOfValid, InvalidCellPolicy::kClipToDisc,
+                 InvalidCellPolicy::kCloseAtSite})
+    if (s == invalidCellPolicyName(c)) {
+      p = c;
+      return true;
+    }
+  return false;
+}
+
+} // namespace
+
+int
+main(int argc, char** argv)
+{
+  const CommonOptions common = parseCommonOptions(argc, argv);
+  if (common.help) {
+    printHelp(argv[0]);
+    return 0;
+  }
+  std::string error;
+  if (!checkOptions(argc, argv, kValueOptions, kSwitches, error))
+    return fail(error + " (see -h)");
+  const std::vector<std::string> pos = positionalArguments(argc, argv, kValueOptions);
+  if (pos.size() != 2)
+    return fail("expected IN.pcd OUT.pcd, got " + std::to_string(pos.size()) +
+                " file argument(s) (see -h)");
+  const std::string in_path = pos[0], out_path = pos[1];
+  if (!hasPcdExtension(out_path))
+    return fail(out_path + ": the output must be a .pcd file");
+
+  Options o;
+  o.estimate_normals = pcl::console::find_switch(argc, argv, "-estimate_normals");
+  if (parseInt64(argc, argv, "-k", o.k, 3, 100000, error) == ParseResult::kError ||
+      parseInt64(argc, argv, "-max_k", o.max_k, 3, 1000000, error) == ParseResult::kError ||
+      parseDouble(argc, argv, "-radius", o.radius, 0.0, 1e300, error) == ParseResult::kError ||
+      parseInt64(argc, argv, "-threads", o.threads, 0, 4096, error) == ParseResult::kError ||
+      parseDouble(argc, argv, "-duplicate_tol", o.duplicate_tol, 0.0, 1.0, error) == ParseResult::kError ||
+      parseDouble(argc, argv, "-slim", o.slim, 0.0, 0.999999, error) == ParseResult::kError)
+    return fail(error);
+  parseString(argc, argv, "-policy", o.policy);
+  InvalidCellPolicy policy;
+  if (!parsePolicy(o.policy, policy))
+    return fail("option -policy: '" + o.policy +
+                "' is not one of mean_of_valid, clip_to_disc, close_at_site");
+  if (o.radius == 0.0 && o.max_k < o.k)
+    return fail("option -max_k must be at least -k");
+
+  StageTimer timer(common.quiet);
+  timer.start("load");
+  pcl::PCLPointCloud2 cloud2;
+  if (!loadCloud(in_path, cloud2, error))
+    return fail(error);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
+  if (!toPointXYZ(cloud2, *xyz, error))
+    return fail(in_path + ": " + error);
+  const bool use_input_normals = hasNormals(cloud2) && !o.estimate_normals;
+  pcl::PointCloud<pcl::PointNormal>::Ptr normals;
+  if (use_input_normals) {
+    normals.reset(new pcl::PointCloud<pcl::PointNormal>);
+    if (!toPointNormal(cloud2, *normals, error))
+      return fail(in_path + ": " + error);
+  }
+
+  timer.start("areas");
+  VoronoiAreaEstimation<pcl::PointXYZ, pcl::PointNormal> est;
+  est.setInputCloud(xyz);
+  if (normals)
+    est.setInputNormals(normals);
+  if (o.radius > 0.0)
+    est.setRadiusSearch(o.radius);
+  else
+    est.setKSearch(static_cast<int>(o.k));
+  est.setMaxNeighbours(static_cast<int>(o.max_k));
+  est.setInvalidCellPolicy(policy);
+  est.setDuplicateTolerance(o.duplicate_tol);
+  est.setSlimThreshold(o.slim);
+  est.setNumberOfThreads(static_cast<unsigned>(o.threads));
+  pcl::PointCloud<PointVoronoiArea> areas;
+  {
+    ScopedVerbosity keep_errors(pcl::console::L_ERROR);
+    est.compute(areas);
+  }
+  if (areas.size() != xyz->size())
+    return fail(in_path + ": the areas could not be computed (see the message above)");
+
+  timer.start("save");
+  const std::size_t n = areas.size();
+  if (est.normalsWereEstimated() && !use_input_normals) {
+    const auto& nc = *est.getNormals();
+    Eigen::MatrixXd nv(n, 4);
+    for (std::size_t i = 0; i < n; ++i) {
+      nv(i, 0) = nc[i].normal_x;
+      nv(i, 1) = nc[i].normal_y;
+      nv(i, 2) = nc[i].normal_z;
+      nv(i, 3) = nc[i].curvature;
+    }
+    if (!appendFields(cloud2, {"normal_x", "normal_y", "normal_z", "curvature"}, nv,
+                      pcl::PCLPointField::FLOAT32, error))
+      return fail(error);
+  }
+  Eigen::MatrixXd av(n, 2);
+  std::vector<std::int32_t> status(n), multiplicity(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    av(i, 0) = areas[i].area;
+    av(i, 1) = areas[i].sampling_radius;
+    status[i] = areas[i].status;
+    multiplicity[i] = areas[i].multiplicity;
+  }
+  if (!appendFields(cloud2, {"area", "sampling_radius"}, av, pcl::PCLPointField::FLOAT64, error) ||
+      !appendInt32Fields(cloud2, {"status", "multiplicity"}, {&status, &multiplicity}, error))
+    return fail(error);
+  cloud2.is_dense = cloud2.is_dense && areas.is_dense;
+  if (!saveCloudAtomic(out_path, cloud2, common.ascii, in_path, error))
+    return fail(error);
+  timer.stop();
+
+  if (!common.quiet) {
+    const auto& c = est.getStatusCounts();
+    pcl::console::print_info("points %zu  policy %s  normals %s\n", n, invalidCellPolicyName(policy),
+                             use_input_normals ? "from input" : "estimated");
+    for (int s = 0; s < kCellStatusCount; ++s) {
+      pcl::console::print_info("  %-12s ", cellStatusName(static_cast<CellStatus>(s)));
+      pcl::console::print_value("%zu\n", c[s]);
+    }
+    pcl::console::print_info("total area ");
+    pcl::console::print_value("%.10g\n", est.getTotalArea());
+    if (est.getDuplicateCount() > 0)
+      pcl::console::print_info("points with duplicates %zu\n", est.getDuplicateCount());
+  }
+  return 0;
+}
