@@ -49,6 +49,11 @@ find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_library(SUITESPARSE_CONFIG_LIBRARY suitesparseconfig REQUIRED)
 
 set(PCL_PBMH_PCL_LIBS pcl_common pcl_io pcl_search pcl_kdtree pcl_features)
+# FLANN 1.9 (Debian) headers call LZ4, but PCL's FLANN::FLANN target does not link it (flann.pc
+# does list liblz4). Code that instantiates pcl::KdTreeFLANN itself, i.e. any use of the
+# templates with a custom point type and PCL_NO_PRECOMPILE, otherwise fails to link with
+# "undefined reference to LZ4_decompress_safe_continue". Public, so consumers get it too.
+find_library(PCL_PBMH_LZ4_LIBRARY lz4 REQUIRED)
 
 # Install layout. Needed before the targets: CMAKE_INSTALL_INCLUDEDIR is expanded into the
 # INSTALL_INTERFACE include directory below. Installed tools find the installed library
@@ -66,7 +71,7 @@ target_include_directories(pcl_pbmh SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_include_directories(pcl_pbmh SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
 target_compile_definitions(pcl_pbmh PUBLIC ${PCL_DEFINITIONS})
 target_link_libraries(pcl_pbmh
-  PUBLIC ${PCL_PBMH_PCL_LIBS} Eigen3::Eigen Spectra::Spectra OpenMP::OpenMP_CXX
+  PUBLIC ${PCL_PBMH_PCL_LIBS} Eigen3::Eigen Spectra::Spectra OpenMP::OpenMP_CXX ${PCL_PBMH_LZ4_LIBRARY}
   PRIVATE ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY})
 target_compile_options(pcl_pbmh PRIVATE -Wall -Wextra)
 # The public headers are C++17: consumers of the installed package get it through the target.

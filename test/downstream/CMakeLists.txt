@@ -15,7 +15,7 @@ endif()
 
 find_package(pcl_pbmh 0.1 REQUIRED)
 
-add_executable(pcl_pbmh_consumer main.cpp)
+add_executable(pcl_pbmh_consumer main.cpp custom_point_type.cpp)
 target_link_libraries(pcl_pbmh_consumer PRIVATE pcl_pbmh::pcl_pbmh)
 
 # ---- test-only checks (not needed by a real consumer) ----

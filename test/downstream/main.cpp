@@ -4,8 +4,11 @@
 #include "pcl_pbmh_all_headers.h" // every installed header (test/downstream/CMakeLists.txt)
 #endif
 #include <pcl_pbmh/laplace_operator.h>
+#include <pcl_pbmh/point_laplacian.h>
 #include <pcl_pbmh/point_types.h>
 #include <pcl_pbmh/radius_graph.h>
+
+#include "consumer_sphere.h"
 
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_cloud.h>
@@ -31,6 +34,23 @@ check(bool ok, const std::string& what)
 }
 
 } // namespace
+
+bool
+consumer::sphereOperatorPrecompiled(std::size_t n, pcl_pbmh::LaplaceOperator& op)
+{
+  const Eigen::Matrix3Xd p = fibonacciSphere(n);
+  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  auto normals = std::make_shared<pcl::PointCloud<pcl::Normal>>();
+  for (Eigen::Index i = 0; i < p.cols(); ++i) {
+    const Eigen::Vector3f q = p.col(i).cast<float>();
+    cloud->push_back(pcl::PointXYZ(q.x(), q.y(), q.z()));
+    normals->push_back(pcl::Normal(q.x(), q.y(), q.z()));
+  }
+  pcl_pbmh::PointLaplacian<pcl::PointXYZ> laplacian;
+  laplacian.setInputCloud(cloud);
+  laplacian.setInputNormals(normals);
+  return laplacian.compute(op);
+}
 
 int
 main(int argc, char** argv)
@@ -95,6 +115,43 @@ main(int argc, char** argv)
   op.mass = Eigen::VectorXd::Ones(n);
   op.parameters.type = pcl_pbmh::OperatorType::kGraphKirchhoff;
   check(op.apply(Eigen::VectorXd::Ones(n)).cwiseAbs().maxCoeff() == 0.0, "L * 1 = 0");
+
+  // The PB-MHB operator of a unit sphere, through the library's PointXYZ instantiation and,
+  // header-only, through a custom point type: same points, so the same operator.
+  const std::size_t sphere_n = 800;
+  pcl_pbmh::LaplaceOperator sphere, sphere_custom;
+  const bool built = consumer::sphereOperatorPrecompiled(sphere_n, sphere);
+  const bool built_custom = consumer::sphereOperatorCustomPointType(sphere_n, sphere_custom);
+  check(built && sphere.size() == static_cast<Eigen::Index>(sphere_n),
+        "PointLaplacian<PointXYZ> (precompiled) builds the sphere operator");
+  check(built_custom && sphere_custom.size() == static_cast<Eigen::Index>(sphere_n),
+        "PointLaplacian<custom point> (PCL_NO_PRECOMPILE) builds the sphere operator");
+  if (built && built_custom && sphere.size() == sphere_custom.size()) {
+    const Eigen::SparseMatrix<double>& S = sphere.stiffness;
+    const double scale = S.diagonal().cwiseAbs().maxCoeff();
+    const Eigen::SparseMatrix<double> St = S.transpose();
+    check(sphere.symmetric && (S - St).norm() == 0.0, "sphere stiffness is exactly symmetric");
+    const Eigen::VectorXd ones = Eigen::VectorXd::Ones(sphere.size());
+    check((S * ones).cwiseAbs().maxCoeff() <= 1e-12 * scale * sphere.size(),
+          "constants are in the kernel: S 1 = 0");
+    const double area = sphere.mass.sum();
+    const double four_pi = 4.0 * 3.14159265358979323846;
+    std::printf("     sphere: total area %.4f (4 pi = %.4f)\n", area, four_pi);
+    check(sphere.mass.minCoeff() > 0.0 && std::abs(area - four_pi) < 0.01 * four_pi,
+          "masses are positive and sum to the sphere's area within 1 %");
+    // z is an eigenfunction of the unit sphere's Laplacian, eigenvalue 2.
+    Eigen::VectorXd z(sphere.size());
+    const Eigen::Matrix3Xd p = consumer::fibonacciSphere(sphere_n);
+    for (Eigen::Index r = 0; r < sphere.size(); ++r)
+      z(r) = p(2, sphere.point_indices.empty() ? r : sphere.point_indices[r]);
+    const double rayleigh = z.dot(S * z) / z.dot(sphere.mass.cwiseProduct(z));
+    std::printf("     sphere: Rayleigh quotient of z %.4f (analytic 2)\n", rayleigh);
+    check(std::abs(rayleigh - 2.0) < 0.1, "Rayleigh quotient of z is 2 within 5 %");
+    const Eigen::SparseMatrix<double> dS = S - sphere_custom.stiffness;
+    check(dS.norm() <= 1e-12 * S.norm() &&
+              (sphere.mass - sphere_custom.mass).norm() <= 1e-12 * sphere.mass.norm(),
+          "custom point type gives the same operator as PointXYZ");
+  }
 
   // A registered pcl_pbmh point type through PCL's templated PCD I/O (links pcl_io).
   pcl::PointCloud<pcl_pbmh::PointVoronoiArea> areas;
