@@ -179,10 +179,12 @@ benchOne(const char* kind, const Cloud::Ptr& cloud, unsigned threads, bool pcl_r
 }
 
 double
-total(const Cloud::Ptr& c, InvalidCellPolicy p, int k, int max_k, Estimator::StatusCounts* counts)
+total(const Cloud::Ptr& c, InvalidCellPolicy p, int k, int max_k, Estimator::StatusCounts* counts,
+      pcl_pbmh::TangentProjection proj = pcl_pbmh::TangentProjection::kDistancePreserving)
 {
   Estimator est;
   est.setInputCloud(c);
+  est.setTangentProjection(proj);
   est.setInvalidCellPolicy(p);
   est.setKSearch(k);
   est.setMaxNeighbours(max_k);
@@ -207,22 +209,27 @@ policyTable()
       {"lattice 101^2 (hull 1)", squareLattice(nl), 1.0},
       {"random square 10k (1)", randomSquare(10000, 9), 1.0},
       {"random square 100k (1)", randomSquare(100000, 10), 1.0},
+      {"fibonacci 1k (4pi)", fibonacciSphere(1000), 4.0 * M_PI},
       {"fibonacci 4k (4pi)", fibonacciSphere(4000), 4.0 * M_PI},
       {"random sphere 16k (4pi)", randomSphere(16000, 7), 4.0 * M_PI},
   };
-  std::printf("\nTotal-area bias (total / reference - 1) per invalid-cell policy, k = 16:\n");
-  std::printf("%-26s %16s %16s %16s %16s | invalid (certified) / (k fixed 16)\n", "shape",
-              "mean(k fixed 16)", "mean_of_valid", "clip_to_disc", "close_at_site");
+  const auto ortho = pcl_pbmh::TangentProjection::kOrthogonal;
+  std::printf("\nTotal-area bias (total / reference - 1), k = 16. 'paper' = orthogonal projection, k fixed at\n"
+              "16 (no certification growth), mean-of-valid fill; the other columns are certified (max 256)\n"
+              "with the distance-preserving placement unless marked 'ortho'.\n");
+  std::printf("%-26s %11s %11s %11s %11s %11s | invalid: paper / certified\n", "shape", "paper",
+              "mean ortho", "mean", "disc", "close_site");
   for (const Shape& s : shapes) {
     Estimator::StatusCounts fixed{}, cert{};
-    const double paper = total(s.cloud, InvalidCellPolicy::kMeanOfValid, 16, 16, &fixed);
+    const double paper = total(s.cloud, InvalidCellPolicy::kMeanOfValid, 16, 16, &fixed, ortho);
+    const double mean_o = total(s.cloud, InvalidCellPolicy::kMeanOfValid, 16, 256, nullptr, ortho);
     const double mean = total(s.cloud, InvalidCellPolicy::kMeanOfValid, 16, 256, &cert);
     const double disc = total(s.cloud, InvalidCellPolicy::kClipToDisc, 16, 256, nullptr);
     const double site = total(s.cloud, InvalidCellPolicy::kCloseAtSite, 16, 256, nullptr);
     const auto invalid = [](const Estimator::StatusCounts& c) { return c[1] + c[2] + c[3] + c[4]; };
-    std::printf("%-26s %+16.3e %+16.3e %+16.3e %+16.3e | %zu / %zu\n", s.name,
-                paper / s.reference - 1.0, mean / s.reference - 1.0, disc / s.reference - 1.0,
-                site / s.reference - 1.0, invalid(cert), invalid(fixed));
+    std::printf("%-26s %+11.3e %+11.3e %+11.3e %+11.3e %+11.3e | %zu / %zu\n", s.name,
+                paper / s.reference - 1.0, mean_o / s.reference - 1.0, mean / s.reference - 1.0,
+                disc / s.reference - 1.0, site / s.reference - 1.0, invalid(fixed), invalid(cert));
   }
 }
 

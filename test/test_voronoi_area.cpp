@@ -288,6 +288,26 @@ TEST(VoronoiArea, RandomSphereTotalAreaAndCertification)
   EXPECT_EQ(count(r, CellStatus::kValid) + count(r, CellStatus::kSlim), 16000u);
 }
 
+TEST(VoronoiArea, DistancePreservingPlacementIsLessBiasedOnSpheres)
+{
+  for (int n : {1000, 4000}) {
+    const Cloud::Ptr c = fibonacciSphere(n);
+    Estimator est;
+    est.setInputCloud(c);
+    Areas out;
+    est.setTangentProjection(pcl_pbmh::TangentProjection::kOrthogonal);
+    est.compute(out);
+    const double ortho = est.getTotalArea() / (4.0 * M_PI) - 1.0;
+    est.setTangentProjection(pcl_pbmh::TangentProjection::kDistancePreserving);
+    est.compute(out);
+    const double dp = est.getTotalArea() / (4.0 * M_PI) - 1.0;
+    // The orthogonal projection shortens neighbour distances (cells too small): negative bias.
+    EXPECT_LT(ortho, 0.0);
+    EXPECT_LT(std::abs(dp), std::abs(ortho)) << n;
+    EXPECT_LT(std::abs(ortho), 5e-3);
+  }
+}
+
 TEST(VoronoiArea, FixedNeighbourhoodLikeThePaperIsBiased)
 {
   // With exactly 16 neighbours and the paper's mean fill, large cells are the ones that fail

@@ -22,8 +22,8 @@ using namespace pcl_pbmh::tools;
 
 namespace {
 
-const std::vector<std::string> kValueOptions = {"-k", "-max_k", "-radius", "-policy", "-threads",
-                                                "-duplicate_tol", "-slim"};
+const std::vector<std::string> kValueOptions = {"-k", "-max_k", "-radius", "-policy", "-projection",
+                                                "-threads", "-duplicate_tol", "-slim"};
 const std::vector<std::string> kSwitches = {"-estimate_normals"};
 
 struct Options
@@ -32,6 +32,7 @@ struct Options
   std::int64_t max_k = 256;
   double radius = 0.0;
   std::string policy = "close_at_site";
+  std::string projection = "distance_preserving";
   std::int64_t threads = 0;
   double duplicate_tol = 1e-6;
   double slim = 1e-3;
@@ -59,6 +60,9 @@ printHelp(const char* prog)
   print_info("]\n  -policy P          area of invalid cells: mean_of_valid (the paper), clip_to_disc,\n"
              "                     close_at_site  [");
   print_value("%s", d.policy.c_str());
+  print_info("]\n  -projection J      neighbour placement in the tangent plane: orthogonal (the paper),\n"
+             "                     distance_preserving  [");
+  print_value("%s", d.projection.c_str());
   print_info("]\n  -estimate_normals  ignore normals in the input and estimate them (PCA of the kNN)\n"
              "                     [input normals are used when present]\n");
   print_info("  -duplicate_tol T   duplicate distance relative to the median k-th neighbour distance  [");
@@ -177,6 +181,15 @@ main(int argc, char** argv)
   if (!parsePolicy(o.policy, policy))
     return fail("option -policy: '" + o.policy +
                 "' is not one of mean_of_valid, clip_to_disc, close_at_site");
+  parseString(argc, argv, "-projection", o.projection);
+  TangentProjection projection;
+  if (o.projection == "orthogonal")
+    projection = TangentProjection::kOrthogonal;
+  else if (o.projection == "distance_preserving")
+    projection = TangentProjection::kDistancePreserving;
+  else
+    return fail("option -projection: '" + o.projection +
+                "' is not one of orthogonal, distance_preserving");
   if (o.radius == 0.0 && o.max_k < o.k)
     return fail("option -max_k must be at least -k");
 
@@ -207,6 +220,7 @@ main(int argc, char** argv)
     est.setKSearch(static_cast<int>(o.k));
   est.setMaxNeighbours(static_cast<int>(o.max_k));
   est.setInvalidCellPolicy(policy);
+  est.setTangentProjection(projection);
   est.setDuplicateTolerance(o.duplicate_tol);
   est.setSlimThreshold(o.slim);
   est.setNumberOfThreads(static_cast<unsigned>(o.threads));

@@ -234,22 +234,30 @@ invalidCellPolicyName(InvalidCellPolicy p)
 /** \brief Area of each point's Voronoi cell in its estimated tangent plane (paper sections 3.3
  * step 2 and 5.6): the mass B_ii of the PB-MHB operator.
  *
- * For a point p with unit normal n and tangent frame (u, v), every neighbour q is projected to
- * q' = ((q - p).u, (q - p).v) and the cell is the exact intersection of the half-planes
- * x . q' <= |q'|^2 / 2, computed by TangentVoronoiCell.
+ * For a point p with unit normal n and tangent frame (u, v), every neighbour q is placed in the
+ * plane at q' = ((q - p).u, (q - p).v) (TangentProjection::kOrthogonal, the paper's projection) or,
+ * by default, at the same direction rescaled to the 3D distance |q - p|
+ * (TangentProjection::kDistancePreserving, measured less biased on curved surfaces), and the cell
+ * is the exact intersection of the half-planes x . q' <= |q'|^2 / 2, computed by
+ * TangentVoronoiCell (vertices from line intersections, so lattices come out to ~1e-15).
  *
  * <b>Certification.</b> Neighbours are taken nearest-first by 3D distance d (computed in double).
  * Clipping stops at the first neighbour (not inside a group of equal distances) with
- * d >= 2 r_max, where r_max is the distance from p to the farthest vertex of the current cell;
- * when the fetched neighbours run out first, the neighbourhood is re-queried with twice as many
- * neighbours, up to getMaxNeighbours(). A certified cell is therefore exactly the tangent-plane
- * Voronoi cell of the paper's P_delta = P cap B(p, delta) for a delta >= 2 r_max (delta = the
- * distance of the neighbour where clipping stopped, or of the farthest fetched one): no point
- * farther than delta in 3D can cut it unless its offset makes an angle of more than
- * acos(2 r_max / delta) with the tangent plane (on a smooth surface sampled finer than its
- * curvature, far points lie close to the tangent plane, so none can). If the whole cloud was
- * fetched, the cell is the exact cell of the whole cloud. Cells that still cannot be certified get
- * CellStatus::kUncertified.
+ * d >= 2 r_max, where r_max is the distance from p to the farthest vertex of the current cell.
+ * When the fetched neighbours run out first, the neighbourhood grows: with the default search
+ * (ExactKdTreeSearch) a closed cell re-queries exactly the points within 2 r_max (at most
+ * getMaxNeighbours()), an open cell and any other search double k, up to getMaxNeighbours().
+ * What a certified cell is:
+ * - kDistancePreserving: every unconsidered point has 3D distance >= delta >= 2 r_max, hence
+ *   plane distance >= 2 r_max, and its bisector cannot reach the cell: the cell is exactly the
+ *   cell of the whole cloud (as placed in p's tangent plane).
+ * - kOrthogonal: the cell is exactly the tangent-plane Voronoi cell of the paper's
+ *   P_delta = P cap B(p, delta), delta >= 2 r_max (delta = the distance where clipping stopped,
+ *   or of the farthest fetched point). A point farther than delta could only cut it if its offset
+ *   made an angle of more than acos(2 r_max / delta) with the tangent plane (a surface folding
+ *   back within a few sample spacings).
+ * If the whole cloud was fetched, the cell is the cell of the whole cloud. Cells that still cannot
+ * be certified get CellStatus::kUncertified.
  *
  * <b>Status</b> (pcl_pbmh::CellStatus, counts in getStatusCounts()):
  * - kOpen: a side of the start box survived all clipping: p is on the hull of its projected
