@@ -148,8 +148,8 @@ Delaunay2D::insert(int p)
   // One new face (u, w, p) per boundary edge; faces are reused from the free list.
   const int nv = static_cast<int>(x_.size());
   const auto vslot = [nv](int v) { return v == kGhost ? nv : v; };
-  std::vector<int> made; // small; kept local for clarity
-  made.reserve(boundary_.size());
+  std::vector<int>& made = made_;
+  made.clear();
   for (const BoundaryEdge& e : boundary_) {
     int id;
     if (!free_faces_.empty()) {

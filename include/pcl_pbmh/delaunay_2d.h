@@ -119,6 +119,7 @@ private:
     int u, w, outer;
   };
   std::vector<BoundaryEdge> boundary_;
+  std::vector<int> made_; ///< faces created by the current insertion
   std::vector<int> start_of_, end_of_, vertex_stamp_; ///< per vertex (+1 for the ghost)
   int stamp_ = 0;
   int hint_ = -1; ///< a ghost face next to the last inserted vertex
