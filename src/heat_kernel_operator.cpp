@@ -42,22 +42,38 @@ median(std::vector<double> v)
 }
 
 /// The kNormalConsistent pair rule (see SheetCoupling): symmetric in i and j, bit for bit.
+/// Part of the chord's climb out of the tangent planes that the turning of the normals does not
+/// explain (0 on a smooth sheet, ~ the noise on a noisy one, ~ the gap across two sheets).
+inline double
+unexplainedOffset(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals, Eigen::Index i, Eigen::Index j,
+                  double d2)
+{
+  const Eigen::Vector3d d = points.col(j) - points.col(i);
+  const double offset = std::max(std::abs(normals.col(i).dot(d)), std::abs(normals.col(j).dot(d)));
+  // sin(theta / 2) of the angle theta between the (unoriented) normals, from |n_i x n_j| and
+  // |n_i . n_j| without acos (accurate for small angles).
+  const double sin_theta = normals.col(i).cross(normals.col(j)).norm();
+  const double cos_theta = std::abs(normals.col(i).dot(normals.col(j)));
+  const double sin_half = sin_theta / std::sqrt(2.0 * (1.0 + cos_theta));
+  return offset - std::sqrt(d2) * sin_half;
+}
+
+/// The kNormalConsistent pair rule (see SheetCoupling): symmetric in i and j, bit for bit.
 struct SheetTest
 {
   const Eigen::Matrix3Xd& points;
   const Eigen::Matrix3Xd& normals;
-  double inv2delta;
+  const Eigen::VectorXd& noise;
   bool enabled;
-  double slack = std::sin(5.0 * M_PI / 180.0);
+  double slack = std::sin(2.0 * M_PI / 180.0); // normal-estimation error allowance
 
   bool
   operator()(Eigen::Index i, Eigen::Index j, double d2) const
   {
     if (!enabled)
       return true;
-    const Eigen::Vector3d d = points.col(j) - points.col(i);
-    const double offset = std::max(std::abs(normals.col(i).dot(d)), std::abs(normals.col(j).dot(d)));
-    return offset <= d2 * inv2delta + std::sqrt(d2) * slack;
+    const double allowance = noise.size() > 0 ? 3.0 * std::max(noise(i), noise(j)) : 0.0;
+    return unexplainedOffset(points, normals, i, j, d2) <= std::sqrt(d2) * slack + allowance;
   }
 };
 
@@ -89,9 +105,33 @@ spacingFromAreas(const Eigen::VectorXd& areas)
   return std::sqrt(median(a));
 }
 
+Eigen::VectorXd
+estimateSheetNoise(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals, double spacing,
+                   unsigned int num_threads)
+{
+  const Eigen::Index N = points.cols();
+  Eigen::VectorXd noise = Eigen::VectorXd::Zero(N);
+  if (N == 0 || !(spacing > 0.0))
+    return noise;
+  const unsigned int threads = resolveThreads(num_threads);
+  const RadiusGraph graph = buildRadiusGraph(points, 2.0 * spacing, threads);
+#pragma omp parallel for schedule(dynamic, 1024) num_threads(threads)
+  for (Eigen::Index i = 0; i < N; ++i) {
+    double sum = 0.0;
+    int count = 0;
+    for (std::int64_t e = graph.offsets[i]; e < graph.offsets[i + 1]; ++e) {
+      const double r = unexplainedOffset(points, normals, i, graph.indices[e], graph.squared_distances[e]);
+      sum += r > 0.0 ? r * r : 0.0;
+      ++count;
+    }
+    noise(i) = count > 0 ? std::sqrt(sum / count) : 0.0;
+  }
+  return noise;
+}
+
 void
 selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
-                           const Eigen::VectorXd& areas, double spacing,
+                           const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas, double spacing,
                            double paper_epsilon, const HeatKernelOptions& options, OperatorParameters& parameters,
                            HeatTimeSelection* selection)
 {
@@ -115,10 +155,10 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     break;
   }
   case ParameterRule::kAutomatic: {
-    const int candidates = 7;
+    const int candidates = 5;
     std::vector<double> factors(candidates);
     for (int k = 0; k < candidates; ++k)
-      factors[k] = 0.5 * std::pow(std::sqrt(2.0), k);
+      factors[k] = std::pow(std::sqrt(2.0), k);
     const double max_radius = c * std::sqrt(factors.back() * h2);
     const Eigen::Index N = points.cols();
     const Eigen::Index samples = std::min<Eigen::Index>(N, std::max(1, options.moment_samples));
@@ -146,7 +186,7 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
         for (int k = 0; k < candidates; ++k) {
           const double t = factors[k] * h2;
           const double delta2 = c * c * t;
-          const SheetTest coupled{points, normals, 1.0 / (2.0 * std::sqrt(delta2)),
+          const SheetTest coupled{points, normals, sheet_noise,
                                   options.coupling == SheetCoupling::kNormalConsistent};
           double m0 = 0.0;
           Eigen::Vector3d m1 = Eigen::Vector3d::Zero();
@@ -218,7 +258,8 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
 
 LaplaceOperator
 assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
-                           const Eigen::VectorXd& areas, const OperatorParameters& parameters,
+                           const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
+                           const OperatorParameters& parameters,
                            SheetCoupling coupling, unsigned int num_threads)
 {
   const Eigen::Index N = points.cols();
@@ -233,8 +274,7 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   const double t = parameters.t;
   const double scale = parameters.cutoff_correction / (4.0 * M_PI * t * t);
   const double inv4t = 1.0 / (4.0 * t);
-  const SheetTest coupled{points, normals, 1.0 / (2.0 * parameters.delta),
-                          coupling == SheetCoupling::kNormalConsistent};
+  const SheetTest coupled{points, normals, sheet_noise, coupling == SheetCoupling::kNormalConsistent};
 
   // Column i of S (== row i, S is symmetric): the coupled neighbours plus the diagonal.
   std::vector<Eigen::Index> column_size(N + 1, 0);
@@ -282,6 +322,7 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     values[diagonal] = sum;
   }
   op.mass = areas;
+  op.sheet_noise = sheet_noise;
   op.parameters = parameters;
   op.parameters.type = OperatorType::kPbmhb;
   op.symmetric = true;

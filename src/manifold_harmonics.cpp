@@ -31,7 +31,7 @@ extrapolateEigenvalues(const LaplaceOperator& op, const HarmonicBasis& basis, co
   wide.delta = std::sqrt(2.0) * op.parameters.delta; // same cutoff in units of sqrt(t): same correction
   const SheetCoupling coupling =
       op.parameters.normal_consistent ? SheetCoupling::kNormalConsistent : SheetCoupling::kEuclideanBall;
-  const LaplaceOperator op2 = assembleHeatKernelOperator(op.points, op.normals, op.mass, wide, coupling);
+  const LaplaceOperator op2 = assembleHeatKernelOperator(op.points, op.normals, op.sheet_noise, op.mass, wide, coupling);
   extrapolated.resize(basis.size());
   for (Eigen::Index i = 0; i < basis.size(); ++i) {
     const Eigen::VectorXd h = basis.vectors.col(i);

@@ -193,7 +193,7 @@ TEST(PointLaplacian, AutomaticRuleAdaptsToSampling)
   PointLaplacian<pcl::PointXYZ> quasi, random;
   defaultOperator(positions(makeSphere(4000, Sampling::kFibonacci)), &quasi);
   defaultOperator(positions(makeSphere(4000, Sampling::kRandom, 2)), &random);
-  EXPECT_EQ(quasi.getHeatTimeSelection().chosen_factor, 0.5);
+  EXPECT_EQ(quasi.getHeatTimeSelection().chosen_factor, 1.0);
   EXPECT_GE(random.getHeatTimeSelection().chosen_factor, 2.0);
   EXPECT_TRUE(quasi.getHeatTimeSelection().converged);
 }

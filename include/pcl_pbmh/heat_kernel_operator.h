@@ -17,12 +17,16 @@ namespace pcl_pbmh {
 enum class SheetCoupling {
   /// The paper's Euclidean delta-ball: every pair within delta is coupled.
   kEuclideanBall,
-  /// Couple i and j only if the chord d = p_j - p_i lies close to both tangent planes, as it does on
-  /// one smooth sheet: max(|n_i . d|, |n_j . d|) <= |d|^2 / (2 delta) + |d| sin(5 deg). A sheet of
-  /// curvature radius R >= delta always passes (n . d = |d|^2 / 2R); the sin(5 deg) term absorbs
-  /// normal-estimation error. Pairs across a gap wider than about 0.6 delta (two sides of a thin
-  /// part, nested shells, close tubes) are never coupled. Narrower gaps cannot be told apart from
-  /// curvature by a local test: sample such parts more densely.
+  /// Couple i and j only if the chord d = p_j - p_i is as inclined to both tangent planes as the
+  /// turning of the normal between them explains: max(|n_i . d|, |n_j . d|) <= |d| (sin(theta/2) +
+  /// sin 2 deg), theta the angle between the unoriented normals. On one smooth sheet the chord makes
+  /// the angle theta/2 with both tangent planes (exactly on a sphere; at most that in any direction
+  /// on any surface, since the normal turns at least as fast as the normal curvature), and 2 degrees
+  /// absorb normal-estimation error. Across a gap (two sides of a thin part, nested shells, close
+  /// tubes) the normals are nearly parallel but the chord climbs the gap: such pairs are not coupled
+  /// unless their tangential offset exceeds ~2.5x the gap, i.e. only for gaps below ~0.4 delta.
+  /// On noisy clouds the offset the normals do not explain is noise rather than a gap: each point's
+  /// RMS unexplained offset over its neighbours within 2h (estimateSheetNoise) is allowed 3 times.
   kNormalConsistent,
 };
 
@@ -48,8 +52,13 @@ struct HeatKernelOptions
   double paper_xi = 0.1;
   double paper_epsilon = 0.0; ///< 0 = estimate as the largest cell radius (or 0.75 h if unknown)
   SheetCoupling coupling = SheetCoupling::kNormalConsistent;
-  /// Automatic rule: candidates t = c h^2, c = 0.5 * sqrt(2)^k, k = 0..6 (0.5 ... 4); the first
-  /// whose kernel moments pass `moment_tolerance` is used.
+  /// Automatic rule: candidates t = c h^2, c = sqrt(2)^k, k = 0..4 (1 ... 4); the first whose
+  /// kernel moments pass `moment_tolerance` is used. The ladder starts at h^2, not lower: on
+  /// quasi-uniform spheres t = 0.5 h^2 passes the moment test too and gives the same eigenvalues,
+  /// but eigenvectors twice as rough (E_inf 0.00079 vs 0.00024 at 1,000 Fibonacci points, 0.00045
+  /// vs 0.00012 at 4,000) and a 1.5e-3 instead of 4e-4 error on the paper's cylinder. Above 4 h^2
+  /// the operator gets too dense for million-point clouds; clouds that need more are reported
+  /// (HeatTimeSelection::converged = false).
   double moment_tolerance = 0.025;
   /// Automatic rule: number of points on which the moments are measured (deterministic stride).
   int moment_samples = 2000;
@@ -67,6 +76,14 @@ struct HeatTimeSelection
 /** \brief Sampling spacing h = sqrt(median cell area) (robust to a few huge or tiny cells). */
 double
 spacingFromAreas(const Eigen::VectorXd& areas);
+
+/** \brief Per-point noise of the sheet: RMS over the neighbours within 2h of the chord's offset from
+ *  the tangent planes that the turning of the normals does not explain (0 on a smooth sheet,
+ *  about the noise amplitude on a noisy one). Points 3 x N, unit normals 3 x N; returns N values
+ *  in input units. Used by SheetCoupling::kNormalConsistent. */
+Eigen::VectorXd
+estimateSheetNoise(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals, double spacing,
+                   unsigned int num_threads = 0);
 
 /** \brief Choose t (and delta) for a cloud. Points 3 x N, unit normals 3 x N, areas N (> 0), h from
  *  spacingFromAreas.
@@ -89,7 +106,7 @@ spacingFromAreas(const Eigen::VectorXd& areas);
  */
 void
 selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
-                           const Eigen::VectorXd& areas, double spacing,
+                           const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas, double spacing,
                            double paper_epsilon, const HeatKernelOptions& options, OperatorParameters& parameters,
                            HeatTimeSelection* selection = nullptr);
 
@@ -98,6 +115,7 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
  *  Q_ii = -sum_j Q_ij, kappa = parameters.cutoff_correction.
  * \param[in] points 3 x N (finite)
  * \param[in] normals 3 x N unit normals (any orientation); only read for kNormalConsistent
+ * \param[in] sheet_noise N values from estimateSheetNoise (empty = 0); only read for kNormalConsistent
  * \param[in] areas N cell areas > 0
  * \param[in] parameters t, delta, ... (from selectHeatKernelParameters)
  * \param[in] coupling pair rule
@@ -106,7 +124,8 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
  */
 LaplaceOperator
 assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
-                           const Eigen::VectorXd& areas, const OperatorParameters& parameters,
+                           const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
+                           const OperatorParameters& parameters,
                            SheetCoupling coupling, unsigned int num_threads = 0);
 
 } // namespace pcl_pbmh

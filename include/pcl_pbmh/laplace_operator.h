@@ -78,6 +78,7 @@ struct LaplaceOperator
   /// derived quantities (e.g. the t-extrapolated eigenvalues) can re-assemble the operator.
   Eigen::Matrix3Xd points;
   Eigen::Matrix3Xd normals; ///< unit normals, 3 x N (any orientation)
+  Eigen::VectorXd sheet_noise; ///< per-point sheet noise used by the coupling rule (N, or empty)
 
   /// Number of points.
   Eigen::Index

@@ -119,7 +119,11 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
     const double h = spacingFromAreas(areas);
     if (!(h > 0.0) || !std::isfinite(h))
       return fail("cannot determine the sampling spacing (all areas zero?)");
-    selectHeatKernelParameters(points, normals, areas, h, max_radius, options_, parameters, &selection_);
+    const Eigen::VectorXd sheet_noise =
+        (type_ == OperatorType::kPbmhb && options_.coupling == SheetCoupling::kNormalConsistent)
+            ? estimateSheetNoise(points, normals, h, threads_)
+            : Eigen::VectorXd();
+    selectHeatKernelParameters(points, normals, sheet_noise, areas, h, max_radius, options_, parameters, &selection_);
     if (!(parameters.t > 0.0) || !(parameters.delta > 0.0) || !std::isfinite(parameters.t) ||
         !std::isfinite(parameters.delta))
       return fail("heat time t and cutoff delta must be positive and finite");
@@ -128,7 +132,7 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
     // Stage 3: assembly.
     start = Clock::now();
     if (type_ == OperatorType::kPbmhb) {
-      op = assembleHeatKernelOperator(points, normals, areas, parameters, options_.coupling, threads_);
+      op = assembleHeatKernelOperator(points, normals, sheet_noise, areas, parameters, options_.coupling, threads_);
     }
     else {
       const RadiusGraph graph = buildRadiusGraph(points, parameters.delta, threads_);
