@@ -518,11 +518,6 @@ private:
     pcl::Indices indices;
     std::vector<float> sqr_distances;
     std::vector<double> exact_sqr_distances;
-    // Previous first query of this thread (tree order makes it a near point): its k-th
-    // distance + the distance between the points bounds this point's k-th distance.
-    bool has_prev = false;
-    double prev[3] = {0.0, 0.0, 0.0};
-    double prev_dk = 0.0;
     std::vector<Neighbour> neighbours;
     std::vector<int> duplicates;
     TangentVoronoiCell cell;

@@ -211,24 +211,8 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computePoint(int i,
       if (radius_mode_) {
         found = exact_tree_->radius(qd, rad, s.indices, s.exact_sqr_distances);
       }
-      else if (queries == 1 && s.has_prev) {
-        // Triangle inequality: the previous point's k nearest are all within
-        // prev_dk + |p - prev| of p, so this bound loses none of p's k nearest; it only prunes.
-        const double dx = qd[0] - s.prev[0], dy = qd[1] - s.prev[1], dz = qd[2] - s.prev[2];
-        const double b = s.prev_dk + std::sqrt(dx * dx + dy * dy + dz * dz);
-        found = exact_tree_->nearestK(qd, q, s.indices, s.exact_sqr_distances, b * b * (1.0 + 1e-9));
-        if (found < q) // cannot happen in exact arithmetic; cheap insurance
-          found = exact_tree_->nearestK(qd, q, s.indices, s.exact_sqr_distances);
-      }
       else {
         found = exact_tree_->nearestK(qd, q, s.indices, s.exact_sqr_distances, bound2);
-      }
-      if (!radius_mode_ && queries == 1 && q == k_start && found == q) {
-        s.has_prev = true;
-        s.prev[0] = qd[0];
-        s.prev[1] = qd[1];
-        s.prev[2] = qd[2];
-        s.prev_dk = std::sqrt(s.exact_sqr_distances[found - 1]);
       }
     }
     else {
@@ -471,7 +455,7 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computeFeature(PointCloudOu
   used_normals_->header = output.header;
 
   std::vector<CellStatus> status(rows, CellStatus::kNonFinite);
-  std::vector<double> cell_area(rows, nan), box(rows, 0.0), nearest(rows, nan);
+  std::vector<double> cell_area(rows, nan);
   std::vector<unsigned char> grew(rows, 0), recomputed(rows, 0);
   std::vector<int> row_of(n_points, -1);
   for (std::size_t r = 0; r < rows; ++r)
@@ -482,8 +466,6 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computeFeature(PointCloudOu
     PointOutT& o = output[r];
     status[r] = res.status;
     cell_area[r] = res.cell_area;
-    box[r] = res.box;
-    nearest[r] = res.nearest;
     grew[r] = res.grew ? 1 : 0;
     recomputed[r] = res.normal_recomputed ? 1 : 0;
     o.multiplicity = res.multiplicity;
