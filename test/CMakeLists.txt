@@ -36,4 +36,6 @@ add_test(NAME package.downstream_find_package
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/downstream -DGENERATOR=${CMAKE_GENERATOR}
           -DCXX_COMPILER=${CMAKE_CXX_COMPILER} -DCONFIG=$<CONFIG>
           -P ${CMAKE_CURRENT_SOURCE_DIR}/downstream/run_downstream_test.cmake)
-set_tests_properties(package.downstream_find_package PROPERTIES TIMEOUT 900)
+# The longest test (it compiles a project): a high COST makes `ctest -j` start it first, so the
+# other tests run beside it instead of after it.
+set_tests_properties(package.downstream_find_package PROPERTIES TIMEOUT 900 COST 10000)
