@@ -345,7 +345,8 @@ public:
   }
 
   /** \brief Start with all neighbours within radius (input units) instead of k nearest; the ball
-   * doubles while the cell is not certified. Also sets k to 0 (last call wins). */
+   * doubles while the cell is not certified (at most 6 times, and only while it holds fewer than
+   * getMaxNeighbours() points). Also sets k to 0 (last call wins). */
   void
   setRadiusSearch(double radius)
   {
