@@ -4,6 +4,8 @@
 #include <pcl_pbmh/heat_kernel_operator.h>
 #include <pcl_pbmh/radius_graph.h>
 
+#include "radius_rows.h"
+
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
 
@@ -13,6 +15,8 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include <omp.h>
 
@@ -223,7 +227,10 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       selection->factors = factors;
       selection->moment_error.clear();
     }
-    int chosen = candidates - 1;
+    // First candidate within tolerance; if none is, the one with the smallest error (on strongly
+    // curved or noisy clouds the error can grow with t, so the widest kernel is not the safest).
+    int chosen = 0;
+    double smallest = std::numeric_limits<double>::infinity();
     bool converged = false;
     for (int k = 0; k < candidates; ++k) {
       std::vector<double> voting;
@@ -237,6 +244,10 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       if (!converged && e <= options.moment_tolerance) {
         chosen = k;
         converged = true;
+      }
+      if (!converged && e < smallest) {
+        smallest = e;
+        chosen = k;
       }
     }
     if (selection) {
@@ -263,30 +274,124 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
                            SheetCoupling coupling, unsigned int num_threads)
 {
   const Eigen::Index N = points.cols();
-  if (areas.size() != N || (coupling == SheetCoupling::kNormalConsistent && normals.cols() != N))
+  const bool sheet = coupling == SheetCoupling::kNormalConsistent;
+  if (areas.size() != N || (sheet && normals.cols() != N))
     throw std::invalid_argument("assembleHeatKernelOperator: sizes of points, normals and areas differ");
+  if (sheet && sheet_noise.size() != 0 && sheet_noise.size() != N)
+    throw std::invalid_argument("assembleHeatKernelOperator: sheet_noise must be empty or have one value per point");
   if (!(parameters.t > 0.0) || !(parameters.delta > 0.0) || !std::isfinite(parameters.t) ||
       !std::isfinite(parameters.delta))
     throw std::invalid_argument("assembleHeatKernelOperator: t and delta must be positive and finite");
   const unsigned int threads = resolveThreads(num_threads);
-  const RadiusGraph graph = buildRadiusGraph(points, parameters.delta, threads);
+
+  // Memory: S is written straight into its compressed arrays (one count pass, one fill pass over
+  // the same grid queries), without storing the radius graph first. The graph (int + double per
+  // edge) would double the peak: ~24 instead of ~12 bytes per nonzero, i.e. ~10 GB instead of
+  // ~5 GB for a million uniformly random points (435 nonzeros per row).
+  const detail::RadiusGrid grid(points, parameters.delta);
+  const double r2 = grid.squaredRadius();
+  const int F = grid.finiteCount();
 
   const double t = parameters.t;
   const double scale = parameters.cutoff_correction / (4.0 * M_PI * t * t);
   const double inv4t = 1.0 / (4.0 * t);
-  const SheetTest coupled{points, normals, sheet_noise, coupling == SheetCoupling::kNormalConsistent};
+  const SheetTest coupled{points, normals, sheet_noise, sheet};
+  const bool has_noise = sheet && sheet_noise.size() > 0;
 
-  // Column i of S (== row i, S is symmetric): the coupled neighbours plus the diagonal.
-  std::vector<Eigen::Index> column_size(N + 1, 0);
-#pragma omp parallel for schedule(dynamic, 1024) num_threads(threads)
-  for (Eigen::Index i = 0; i < N; ++i) {
-    Eigen::Index count = 1;
-    for (std::int64_t e = graph.offsets[i]; e < graph.offsets[i + 1]; ++e)
-      count += coupled(i, graph.indices[e], graph.squared_distances[e]) ? 1 : 0;
-    column_size[i + 1] = count;
+  // What each pair reads, in grid order (contiguous per cell, unlike the point order).
+  std::vector<double> g_area(F), g_normal(sheet ? 3 * static_cast<std::size_t>(F) : 0),
+      g_noise(has_noise ? F : 0);
+  double normal_l1 = 1.0;
+  for (int s = 0; s < F; ++s) {
+    const int i = grid.pointAt(s);
+    g_area[s] = areas(i);
+    if (sheet) {
+      for (int k = 0; k < 3; ++k)
+        g_normal[3 * static_cast<std::size_t>(s) + k] = normals(k, i);
+      const double l1 = std::abs(normals(0, i)) + std::abs(normals(1, i)) + std::abs(normals(2, i));
+      if (l1 > normal_l1) // NaN never gets here (and takes the exact path below)
+        normal_l1 = l1;
+    }
+    if (has_noise)
+      g_noise[s] = sheet_noise(i);
   }
+  // The sheet rule is decided exactly as SheetTest does, but most pairs are accepted by a cheaper
+  // sufficient condition: since sqrt(d2) sin(theta/2) >= 0, offset <= sqrt(d2) slack + allowance
+  // implies SheetTest's inequality. The offset computed here may differ from SheetTest's by the
+  // rounding of two 3-term dot products (< 4 eps |n|_1 |d| each); the margin covers twice that, so
+  // the shortcut never accepts a pair SheetTest rejects. Pairs it does not accept are decided by
+  // SheetTest itself. On smooth clouds nearly every pair takes the shortcut (no normal-turning
+  // terms: one sqrt, no cross product, no random access to the point-ordered arrays).
+  const double slack = coupled.slack;
+  const double margin = 8.0 * std::numeric_limits<double>::epsilon() * normal_l1;
+
+  struct Attributes
+  {
+    std::vector<double> area, nx, ny, nz, noise;
+  };
+  const auto gather_attributes = [&](const detail::CellCandidates& c, Attributes& a) {
+    const int m = c.size();
+    a.area.resize(m);
+    if (sheet) {
+      a.nx.resize(m);
+      a.ny.resize(m);
+      a.nz.resize(m);
+    }
+    if (has_noise)
+      a.noise.resize(m);
+    for (int k = 0; k < m; ++k) {
+      const std::size_t s = static_cast<std::size_t>(c.position[k]);
+      a.area[k] = g_area[s];
+      if (sheet) {
+        a.nx[k] = g_normal[3 * s];
+        a.ny[k] = g_normal[3 * s + 1];
+        a.nz[k] = g_normal[3 * s + 2];
+      }
+      if (has_noise)
+        a.noise[k] = g_noise[s];
+    }
+  };
+  // Whether the query at sorted position si (point i) and candidate k (within delta) are coupled.
+  const auto is_coupled = [&](const detail::CellCandidates& c, const Attributes& a, int si, int i, int k) {
+    if (!sheet)
+      return true;
+    const double d2 = c.d2[k];
+    const double* q = grid.xyz(si);
+    const double* ni = &g_normal[3 * static_cast<std::size_t>(si)];
+    const double dx = c.x[k] - q[0], dy = c.y[k] - q[1], dz = c.z[k] - q[2];
+    const double oi = std::abs(ni[0] * dx + ni[1] * dy + ni[2] * dz);
+    const double oj = std::abs(a.nx[k] * dx + a.ny[k] * dy + a.nz[k] * dz);
+    const double root = std::sqrt(d2);
+    const double allowance = has_noise ? 3.0 * std::max(g_noise[si], a.noise[k]) : 0.0;
+    if (std::max(oi, oj) + margin * root <= root * slack + allowance)
+      return true;
+    return coupled(i, c.index[k], d2);
+  };
+
+  // Column i of S (== row i, S is symmetric): the coupled neighbours plus the diagonal. Points not
+  // in the grid (non-finite) keep only their (zero) diagonal.
+  std::vector<Eigen::Index> column_size(N + 1, 1);
+  column_size[0] = 0;
+  detail::forEachCell(grid, static_cast<int>(threads), false, [&](detail::CellCandidates& c, int u) {
+    thread_local Attributes a;
+    gather_attributes(c, a);
+    const int m = c.size();
+    for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
+      const int i = grid.pointAt(si);
+      c.distances(grid, si);
+      Eigen::Index count = 1;
+      for (int k = 0; k < m; ++k)
+        if (c.d2[k] <= r2 && c.position[k] != si && is_coupled(c, a, si, i, k))
+          ++count;
+      column_size[i + 1] = count;
+    }
+  });
   for (Eigen::Index i = 0; i < N; ++i)
     column_size[i + 1] += column_size[i];
+  if (column_size[N] > static_cast<Eigen::Index>(std::numeric_limits<int>::max()))
+    throw std::length_error("assembleHeatKernelOperator: " + std::to_string(column_size[N]) +
+                            " nonzeros exceed the 32-bit index range of the sparse matrix (use a smaller t or "
+                            "fewer points)");
 
   LaplaceOperator op;
   op.stiffness.resize(N, N);
@@ -296,31 +401,50 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   double* values = op.stiffness.valuePtr();
   for (Eigen::Index i = 0; i <= N; ++i)
     outer[i] = static_cast<int>(column_size[i]);
-
-#pragma omp parallel for schedule(dynamic, 1024) num_threads(threads)
-  for (Eigen::Index i = 0; i < N; ++i) {
-    Eigen::Index out = column_size[i];
-    Eigen::Index diagonal = -1;
-    double sum = 0.0;
-    for (std::int64_t e = graph.offsets[i]; e < graph.offsets[i + 1]; ++e) {
-      const int j = graph.indices[e];
-      const double d2 = graph.squared_distances[e];
-      if (!coupled(i, j, d2))
-        continue;
-      if (diagonal < 0 && j > i)
-        diagonal = out++;
-      // A_i A_j is commutative in IEEE arithmetic, so S_ij and S_ji are bitwise equal.
-      const double w = (areas(i) * areas(j)) * (scale * std::exp(-d2 * inv4t));
-      inner[out] = j;
-      values[out] = -w;
-      sum += w;
-      ++out;
+  // Rows of non-finite points: a zero diagonal only.
+  std::vector<char> in_grid(N, 0);
+  for (int s = 0; s < F; ++s)
+    in_grid[grid.pointAt(s)] = 1;
+  for (Eigen::Index i = 0; i < N; ++i)
+    if (!in_grid[i]) {
+      inner[column_size[i]] = static_cast<int>(i);
+      values[column_size[i]] = 0.0;
     }
-    if (diagonal < 0)
-      diagonal = out++;
-    inner[diagonal] = static_cast<int>(i);
-    values[diagonal] = sum;
-  }
+  std::vector<char>().swap(in_grid);
+
+  // Candidates come in ascending point index, so each row is written in order, with the diagonal
+  // in its sorted place and the row sum accumulated in ascending column order.
+  detail::forEachCell(grid, static_cast<int>(threads), true, [&](detail::CellCandidates& c, int u) {
+    thread_local Attributes a;
+    gather_attributes(c, a);
+    const int m = c.size();
+    for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
+      const int i = grid.pointAt(si);
+      const double area_i = g_area[si];
+      c.distances(grid, si);
+      Eigen::Index out = column_size[i];
+      Eigen::Index diagonal = -1;
+      double sum = 0.0;
+      for (int k = 0; k < m; ++k) {
+        const double d2 = c.d2[k];
+        if (!(d2 <= r2) || c.position[k] == si || !is_coupled(c, a, si, i, k))
+          continue;
+        const int j = c.index[k];
+        if (diagonal < 0 && j > i)
+          diagonal = out++;
+        // A_i A_j is commutative in IEEE arithmetic, so S_ij and S_ji are bitwise equal.
+        const double w = (area_i * a.area[k]) * (scale * std::exp(-d2 * inv4t));
+        inner[out] = j;
+        values[out] = -w;
+        sum += w;
+        ++out;
+      }
+      if (diagonal < 0)
+        diagonal = out++;
+      inner[diagonal] = i;
+      values[diagonal] = sum;
+    }
+  });
   op.mass = areas;
   op.sheet_noise = sheet_noise;
   op.parameters = parameters;

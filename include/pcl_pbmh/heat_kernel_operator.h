@@ -57,8 +57,8 @@ struct HeatKernelOptions
   /// quasi-uniform spheres t = 0.5 h^2 passes the moment test too and gives the same eigenvalues,
   /// but eigenvectors twice as rough (E_inf 0.00079 vs 0.00024 at 1,000 Fibonacci points, 0.00045
   /// vs 0.00012 at 4,000) and a 1.5e-3 instead of 4e-4 error on the paper's cylinder. Above 4 h^2
-  /// the operator gets too dense for million-point clouds; clouds that need more are reported
-  /// (HeatTimeSelection::converged = false).
+  /// the operator gets too dense for million-point clouds; when no candidate passes, the one with
+  /// the smallest error is used and HeatTimeSelection::converged is false.
   double moment_tolerance = 0.025;
   /// Automatic rule: number of points on which the moments are measured (deterministic stride).
   int moment_samples = 2000;
@@ -70,7 +70,7 @@ struct HeatTimeSelection
   std::vector<double> factors;      ///< candidate c (t = c h^2)
   std::vector<double> moment_error; ///< 90th percentile over the samples of the moment error at c
   double chosen_factor = 0.0;
-  bool converged = true; ///< false if no candidate passed (the largest is used)
+  bool converged = true; ///< false if no candidate passed (the one with the smallest error is used)
 };
 
 /** \brief Sampling spacing h = sqrt(median cell area) (robust to a few huge or tiny cells). */
