@@ -54,9 +54,11 @@ struct OperatorParameters
 
 /** \brief A discrete Laplace-Beltrami operator L = -M^-1 S on N points.
  *
- * Sign convention (the same for every operator type): S is the *stiffness*, N x N; for the
- * symmetric operators it is symmetric positive semidefinite with S * 1 = 0, and `mass` holds the
- * N positive diagonal entries of M. The Laplacian is L = -M^-1 S, so that L approximates the
+ * Sign convention (the same for every operator type): S is the *stiffness*, N x N, and `mass`
+ * holds the N positive diagonal entries of M. For PB-MHB, Kirchhoff and Tutte, S is symmetric
+ * positive semidefinite with S * 1 = 0. Two of the paper's comparison operators are symmetric but
+ * not like that: the normalised graph Laplacian annihilates D^1/2 * 1 instead of 1, and the
+ * symmetrised Belkin operator (L + L^T)/2 has S * 1 = -(L^T 1)/2 != 0 and can be indefinite. The Laplacian is L = -M^-1 S, so that L approximates the
  * analytic Laplace-Beltrami operator Delta (on the unit sphere L z = -2 z), and the generalized
  * eigenproblem S h = lambda M h has eigenvalues lambda >= 0.
  * For the PB-MHB operator S = -Q and M = B = diag(areas) of the paper (Q H = -lambda B H).
