@@ -58,8 +58,11 @@ fi
 
 # ---- the main job: manifold harmonic bases ----
 result="${out_dir}/demo_harmonics.pcd"
-rm -f "${result}"
-run_stage harmonics "${bin}/pcl_pbmh_harmonics" "${input}" "${result}" -n "${num_bases}"
+eigenvalues="${out_dir}/demo_eigenvalues.txt"
+rm -f "${result}" "${eigenvalues}"
+run_stage harmonics "${bin}/pcl_pbmh_harmonics" "${input}" "${result}" -n "${num_bases}" \
+  -fields "${shown_fields}" -eigenvalues "${eigenvalues}"
+[[ -s "${eigenvalues}" ]] || die "pcl_pbmh_harmonics did not write ${eigenvalues}"
 [[ -s "${result}" ]] || die "pcl_pbmh_harmonics did not write ${result}"
 # The PCD header is text even for binary files: check the basis fields are there.
 fields_line="$(head -c 4096 "${result}" | tr -d '\r' | grep -a -m1 '^FIELDS' || true)"
@@ -95,6 +98,7 @@ cat <<MSG
 
 [quickstart_demo] done.
   result : ${result}   (input fields + manifold harmonic bases h0 .. h$((shown_fields - 1)))
+  spectrum: ${eigenvalues}   (${num_bases} eigenvalues, ascending)
   images : ${pngs[*]:-(none)}
 Look at the bases interactively (needs a display):
   pcl_viewer ${result}
