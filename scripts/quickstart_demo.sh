@@ -60,8 +60,11 @@ fi
 result="${out_dir}/demo_harmonics.pcd"
 eigenvalues="${out_dir}/demo_eigenvalues.txt"
 rm -f "${result}" "${eigenvalues}"
+basis="${out_dir}/demo_basis.bin"
+basis_args=()
+if have_tool pcl_pbmh_filter; then basis_args=(-basis "${basis}"); fi # reused by the filter
 run_stage harmonics "${bin}/pcl_pbmh_harmonics" "${input}" "${result}" -n "${num_bases}" \
-  -fields "${shown_fields}" -eigenvalues "${eigenvalues}"
+  -fields "${shown_fields}" -eigenvalues "${eigenvalues}" "${basis_args[@]}"
 [[ -s "${eigenvalues}" ]] || die "pcl_pbmh_harmonics did not write ${eigenvalues}"
 [[ -s "${result}" ]] || die "pcl_pbmh_harmonics did not write ${result}"
 # The PCD header is text even for binary files: check the basis fields are there.
@@ -71,11 +74,16 @@ for ((i = 0; i < shown_fields; ++i)); do
 done
 echo "[quickstart_demo] ${result}: ${fields_line}"
 
-# ---- optional stages ----
-# TODO(main engineer): spectral filtering of x, y, z with pcl_pbmh_filter (paper section 5.4),
-# once its command line is settled, e.g. writing ${out_dir}/demo_filtered.pcd.
+# ---- optional stages (run when their tools exist) ----
+# Spectral low-pass filtering of x, y, z with the same basis (paper section 5.4).
+filtered=""
 if have_tool pcl_pbmh_filter; then
-  echo "[quickstart_demo] filter: TODO (pcl_pbmh_filter exists; its demo call is not wired in yet)"
+  filtered="${out_dir}/demo_lowpass.pcd"
+  rm -f "${filtered}"
+  # TODO(main engineer): choose the demo filter (lowpass / smooth / enhance) and its parameters.
+  run_stage filter "${bin}/pcl_pbmh_filter" "${input}" "${filtered}" -basis "${basis}" \
+    -filter lowpass -keep 20
+  [[ -s "${filtered}" ]] || die "pcl_pbmh_filter did not write ${filtered}"
 fi
 
 pngs=()
@@ -90,6 +98,12 @@ if have_tool pcl_pbmh_render; then
     [[ -s "${png}" ]] || die "pcl_pbmh_render did not write ${png}"
     pngs+=("${png}")
   done
+  if [[ -n "${filtered}" ]]; then
+    png="${out_dir}/demo_lowpass_z.png"
+    run_stage "render lowpass" "${render[@]}" "${filtered}" "${png}" -field z -quiet
+    [[ -s "${png}" ]] || die "pcl_pbmh_render did not write ${png}"
+    pngs+=("${png}")
+  fi
 else
   echo "[quickstart_demo] render: skipped (tools/pcl_pbmh_render.cpp does not exist yet)"
 fi
@@ -99,6 +113,7 @@ cat <<MSG
 [quickstart_demo] done.
   result : ${result}   (input fields + manifold harmonic bases h0 .. h$((shown_fields - 1)))
   spectrum: ${eigenvalues}   (${num_bases} eigenvalues, ascending)
+  filtered: ${filtered:-(no filter tool yet)}   (x, y, z low-passed to the first 20 bases)
   images : ${pngs[*]:-(none)}
 Look at the bases interactively (needs a display):
   pcl_viewer ${result}
