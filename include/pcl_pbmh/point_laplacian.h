@@ -13,6 +13,7 @@
 #include <pcl/search/search.h>
 
 #include <array>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -97,6 +98,14 @@ public:
   /** \brief Threads for every stage (0 = all cores); results do not depend on it. */
   void setNumberOfThreads(unsigned int threads) { threads_ = threads; }
 
+  /** \brief Called when a stage starts (fraction 0) and ends (fraction 1): "areas" (kNN, normals
+   *  and Voronoi cells), "heat time", "assembly". For progress displays; may be empty. */
+  void
+  setProgressCallback(std::function<void(const char* stage, double fraction)> callback)
+  {
+    progress_ = std::move(callback);
+  }
+
   /** \brief Build the operator. Returns false (with PCL_ERROR) on invalid input. */
   bool compute(LaplaceOperator& op);
 
@@ -130,6 +139,14 @@ private:
   std::array<double, 3> stage_seconds_{{0.0, 0.0, 0.0}};
   std::array<std::size_t, kCellStatusCount> status_counts_{};
   std::string last_error_;
+  std::function<void(const char*, double)> progress_;
+
+  void
+  progress(const char* stage, double fraction) const
+  {
+    if (progress_)
+      progress_(stage, fraction);
+  }
 };
 
 } // namespace pcl_pbmh

@@ -56,6 +56,7 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
   try {
     auto start = Clock::now();
     // Stage 1: areas and normals.
+    progress("areas", 0.0);
     pcl::PointCloud<pcl::Normal>::ConstPtr estimated_normals;
     if (areas_) {
       used_areas_ = areas_;
@@ -112,6 +113,8 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
     if ((normals.colwise().squaredNorm().array() == 0.0).any())
       return fail("some finite points have no usable normal (NaN or zero normal given)");
     stage_seconds_[0] = std::chrono::duration<double>(Clock::now() - start).count();
+    progress("areas", 1.0);
+    progress("heat time", 0.0);
 
     // Stage 2: t and delta.
     start = Clock::now();
@@ -128,6 +131,8 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
         !std::isfinite(parameters.delta))
       return fail("heat time t and cutoff delta must be positive and finite");
     stage_seconds_[1] = std::chrono::duration<double>(Clock::now() - start).count();
+    progress("heat time", 1.0);
+    progress("assembly", 0.0);
 
     // Stage 3: assembly.
     start = Clock::now();
@@ -162,6 +167,7 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
       op.parameters = parameters;
     }
     stage_seconds_[2] = std::chrono::duration<double>(Clock::now() - start).count();
+    progress("assembly", 1.0);
     op.point_indices = std::move(rows);
     op.cloud_size = static_cast<int>(cloud_size);
     op.points = std::move(points);
