@@ -81,10 +81,13 @@ TEST(PointLaplacian, ExactIdentities)
   const Eigen::VectorXd row_sums = S * Eigen::VectorXd::Ones(S.rows());
   const double scale = S.diagonal().cwiseAbs().maxCoeff();
   EXPECT_LE(row_sums.cwiseAbs().maxCoeff(), 1e-12 * scale);
-  for (Eigen::Index k = 0; k < S.outerSize(); ++k)
-    for (Eigen::SparseMatrix<double>::InnerIterator it(S, k); it; ++it)
-      if (it.row() != k)
+  for (Eigen::Index k = 0; k < S.outerSize(); ++k) {
+    for (Eigen::SparseMatrix<double>::InnerIterator it(S, k); it; ++it) {
+      if (it.row() != k) {
         ASSERT_LE(it.value(), 0.0);
+      }
+    }
+  }
   // positive masses, positive semidefinite (dense spectrum of M^-1/2 S M^-1/2)
   EXPECT_GT(op.mass.minCoeff(), 0.0);
   const Eigen::VectorXd w = op.mass.cwiseSqrt().cwiseInverse();
