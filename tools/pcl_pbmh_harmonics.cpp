@@ -1,0 +1,545 @@
+/*
+ * pcl_pbmh_harmonics: the Point-Based Manifold Harmonic Bases of a PCD cloud (paper section 3.6).
+ *
+ *   pcl_pbmh_harmonics IN.pcd OUT.pcd [-n 100] [-eigenvalues FILE] [-basis FILE] [-fields 16|all]
+ *   pcl_pbmh_harmonics IN.pcd OUT.pcd -load_basis FILE [-fields K|all] [-eigenvalues FILE]
+ *
+ * Keeps every input field and appends float fields h0, h1, ... (one scalar field per basis
+ * function, COUNT 1, so pcl_viewer can colour by each). Rows of non-finite input points get NaN.
+ * Optionally writes the eigenvalues (text, one per line) and the whole basis (binary basis file,
+ * see harmonic_basis.h), or skips the computation and writes the fields of a saved basis.
+ */
+#include "tool_common.h"
+
+#include <pcl_pbmh/harmonic_basis.h>
+#include <pcl_pbmh/laplace_operator.h>
+#include <pcl_pbmh/manifold_harmonics.h>
+#include <pcl_pbmh/point_laplacian.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <limits>
+#include <string>
+#include <vector>
+
+using namespace pcl_pbmh;
+using namespace pcl_pbmh::tools;
+
+namespace {
+
+using pcl::console::print_info;
+using pcl::console::print_value;
+
+constexpr std::int64_t kDefaultBases = 100;
+constexpr std::int64_t kDefaultFields = 16; // about what pcl_viewer reaches by keys
+constexpr double kDefaultMemoryFraction = 0.8;
+constexpr int kEigenvaluesShown = 8;
+constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
+
+const std::vector<std::string> kValueOptions = {"-n",         "-eigenvalues", "-basis",   "-fields",
+                                                "-load_basis", "-t",          "-delta",   "-t_factor",
+                                                "-operator",   "-report",     "-threads", "-memory_limit"};
+const std::vector<std::string> kSwitches = {"-estimate_normals"};
+/// Options that only make sense when the basis is computed here (refused with -load_basis).
+const std::vector<std::string> kComputeOnly = {"-n",        "-basis",   "-t",           "-delta",
+                                               "-t_factor", "-operator", "-threads",    "-memory_limit",
+                                               "-estimate_normals"};
+
+/// Physical memory in bytes (0 if unknown).
+double
+physicalMemoryBytes()
+{
+  const long pages = ::sysconf(_SC_PHYS_PAGES);
+  const long page_size = ::sysconf(_SC_PAGESIZE);
+  if (pages <= 0 || page_size <= 0)
+    return 0.0;
+  return static_cast<double>(pages) * static_cast<double>(page_size);
+}
+
+void
+printHelp(const char* prog)
+{
+  const HeatKernelOptions d;
+  print_info("Point-Based Manifold Harmonic Bases of a point cloud (Liu et al., TVCG 2012).\n\n");
+  print_info("Usage: %s IN.pcd OUT.pcd [options]\n", prog);
+  print_info("       %s IN.pcd OUT.pcd -load_basis FILE [-fields K|all] [-eigenvalues FILE]\n\n", prog);
+  print_info("Keeps the input fields and appends float fields h0, h1, ... (basis functions H^i,\n"
+             "M-orthonormal, sign rule: the entry of largest magnitude is positive). Rows of\n"
+             "non-finite points get NaN. Normals in the input (normal_x/y/z) define the tangent\n"
+             "planes; without them PCA normals are estimated.\n\n");
+  print_info("Options (default in brackets):\n");
+  print_info("  -n N                number of bases, 1 .. number of finite points  [");
+  print_value("%lld", static_cast<long long>(kDefaultBases));
+  print_info("]\n  -fields K|all       how many of them to write as fields h0 .. h(K-1)  [");
+  print_value("%lld", static_cast<long long>(kDefaultFields));
+  print_info(", or n if smaller]\n");
+  print_info("  -eigenvalues FILE   write the eigenvalues: one line per basis, ascending (basis order),\n"
+             "                      columns: reported raw corrected extrapolated (1 / squared input\n"
+             "                      units, 17 digits, 'nan' where not computed), after a '#' line\n"
+             "                      naming the columns  [not written]\n");
+  print_info("  -basis FILE         save the whole basis (binary, see harmonic_basis.h)  [not written]\n");
+  print_info("  -load_basis FILE    do not compute: write the fields of a saved basis (it must have been\n"
+             "                      computed for this cloud: same point count, same finite points)\n");
+  print_info("  -report E           eigenvalue estimate reported first: raw | corrected | extrapolated  [");
+  print_value("extrapolated");
+  print_info("]\n                      (extrapolated falls back to corrected where it is not available)\n");
+  print_info("  -operator NAME      pbmhb | belkin_sym | graph | kirchhoff | tutte  [");
+  print_value("pbmhb");
+  print_info("]\n                      (belkin is not symmetric: it has no orthonormal basis)\n");
+  print_info("  -t T                explicit heat time, squared input units  [automatic, from the cloud]\n");
+  print_info("  -delta D            explicit kernel cutoff (with -t), input units  [");
+  print_value("%g", d.cutoff_factor);
+  print_info(" sqrt(t)]\n  -t_factor F         heat time relative to the sampling spacing: t = F h^2  [automatic]\n");
+  print_info("  -estimate_normals   ignore normals in the input and estimate them\n");
+  print_info("  -threads T          threads, 0 = all cores (results do not depend on it)  [");
+  print_value("0");
+  print_info("]\n  -memory_limit GB    refuse an eigen solve estimated above GB GiB, 0 = no limit  [");
+  print_value("%.0f%% of physical memory", 100.0 * kDefaultMemoryFraction);
+  print_info("]\n  -ascii              write ASCII PCD  [binary compressed]\n");
+  print_info("  -quiet              print errors only\n");
+  print_info("  -h, --help          this help\n");
+}
+
+/// Solver progress callback -> Progress.
+void
+solverProgress(double fraction, const char* /*stage*/, void* user)
+{
+  static_cast<Progress*>(user)->update(fraction);
+}
+
+/// "name: 1.234 s" on stderr, the StageTimer format, for stages timed inside the library.
+void
+printStage(bool quiet, const char* name, double seconds)
+{
+  if (quiet)
+    return;
+  std::fprintf(stderr, "%s: %.3f s\n", name, seconds);
+  std::fflush(stderr);
+}
+
+/// Output checks that can be made before any work (the write itself checks again): so that a
+/// long computation is not wasted on an output that cannot be written.
+bool
+checkOutputPath(const std::string& out, const std::vector<std::string>& inputs, std::string& error)
+{
+  namespace fs = std::filesystem;
+  for (const auto& in : inputs)
+    if (sameFile(out, in)) {
+      error = out + ": output is the same file as input " + in + "; refusing to overwrite the input";
+      return false;
+    }
+  std::error_code ec;
+  if (fs::is_directory(out, ec)) {
+    error = out + ": output is an existing directory";
+    return false;
+  }
+  fs::path dir = fs::path(out).parent_path();
+  if (dir.empty())
+    dir = ".";
+  if (!fs::is_directory(dir, ec)) {
+    error = out + ": output directory " + dir.string() + " does not exist";
+    return false;
+  }
+  if (::access(dir.c_str(), W_OK) != 0) {
+    error = out + ": cannot write to directory " + dir.string() + " (" + errnoText(errno) + ")";
+    return false;
+  }
+  return true;
+}
+
+/// Cloud indices of the finite points (the operator rows, in cloud order).
+std::vector<int>
+finiteRows(const Eigen::Matrix3Xd& points)
+{
+  std::vector<int> rows;
+  rows.reserve(static_cast<std::size_t>(points.cols()));
+  for (Eigen::Index i = 0; i < points.cols(); ++i)
+    if (points.col(i).allFinite())
+      rows.push_back(static_cast<int>(i));
+  return rows;
+}
+
+/// A saved basis belongs to a cloud when it has the cloud's size and one row per finite point,
+/// in cloud order (what PointLaplacian builds). The file stores no geometry, so a different cloud
+/// with the same size and the same finite points is not detected.
+bool
+checkBasisMatchesCloud(const HarmonicBasis& basis, const std::string& basis_path, const std::string& cloud_path,
+                       const Eigen::Matrix3Xd& points, std::string& error)
+{
+  const std::int64_t n_cloud = points.cols();
+  if (basis.cloud_size != n_cloud) {
+    error = basis_path + ": the basis was computed for a cloud of " + std::to_string(basis.cloud_size) +
+            " points, " + cloud_path + " has " + std::to_string(n_cloud);
+    return false;
+  }
+  const std::vector<int> rows = finiteRows(points);
+  if (basis.point_indices != rows) {
+    error = basis_path + ": the basis rows (" + std::to_string(basis.point_indices.size()) +
+            ") are not the finite points of " + cloud_path + " (" + std::to_string(rows.size()) +
+            "): computed for another cloud";
+    return false;
+  }
+  return true;
+}
+
+/// Operator options shared by the computing paths.
+struct OperatorChoice
+{
+  OperatorType type = OperatorType::kPbmhb;
+  bool explicit_t = false;
+  double t = 0.0, delta = 0.0;
+  bool relative = false;
+  double t_factor = 0.5;
+  bool estimate_normals = false;
+  unsigned int threads = 0;
+};
+
+/// Build the operator of a cloud (input normals used when present, unless estimate_normals).
+/// Library messages are silenced: the one-line reason comes back in `error`.
+template <typename PointT, typename NormalT>
+bool
+buildOperatorWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
+                  const typename pcl::PointCloud<NormalT>::Ptr& normals, const OperatorChoice& c,
+                  LaplaceOperator& op, HeatTimeSelection& selection, std::array<double, 3>& seconds,
+                  std::array<std::size_t, kCellStatusCount>& status, std::string& error)
+{
+  PointLaplacian<PointT, NormalT> laplacian;
+  laplacian.setInputCloud(cloud);
+  if (normals)
+    laplacian.setInputNormals(normals);
+  laplacian.setOperatorType(c.type);
+  if (c.explicit_t)
+    laplacian.setHeatTime(c.t, c.delta);
+  else if (c.relative)
+    laplacian.setRelativeHeatTime(c.t_factor);
+  laplacian.setNumberOfThreads(c.threads);
+  bool ok = false;
+  {
+    ScopedVerbosity silence(pcl::console::L_ALWAYS);
+    ok = laplacian.compute(op);
+  }
+  if (!ok) {
+    error = "cannot build the operator: " + laplacian.getLastError();
+    return false;
+  }
+  selection = laplacian.getHeatTimeSelection();
+  seconds = laplacian.getStageSeconds();
+  status = laplacian.getStatusCounts();
+  return true;
+}
+
+bool
+buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, const OperatorChoice& c,
+              LaplaceOperator& op, HeatTimeSelection& selection, std::array<double, 3>& seconds,
+              std::array<std::size_t, kCellStatusCount>& status, bool& used_input_normals, std::string& error)
+{
+  used_input_normals = hasNormals(cloud2) && !c.estimate_normals;
+  if (used_input_normals) {
+    pcl::PointCloud<pcl::PointNormal>::Ptr pn(new pcl::PointCloud<pcl::PointNormal>);
+    if (!toPointNormal(cloud2, *pn, error)) {
+      error = in_path + ": " + error;
+      return false;
+    }
+    return buildOperatorWith<pcl::PointNormal, pcl::PointNormal>(pn, pn, c, op, selection, seconds, status, error);
+  }
+  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
+  if (!toPointXYZ(cloud2, *xyz, error)) {
+    error = in_path + ": " + error;
+    return false;
+  }
+  return buildOperatorWith<pcl::PointXYZ, pcl::Normal>(xyz, nullptr, c, op, selection, seconds, status, error);
+}
+
+bool
+parseEstimate(const std::string& s, EigenvalueEstimate& e)
+{
+  for (auto c : {EigenvalueEstimate::kRaw, EigenvalueEstimate::kCorrected, EigenvalueEstimate::kExtrapolated})
+    if (s == eigenvalueEstimateName(c)) {
+      e = c;
+      return true;
+    }
+  return false;
+}
+
+/// Name of the estimate actually in the first column (extrapolated falls back to corrected).
+const char*
+reportedName(const HarmonicBasis& basis)
+{
+  const Eigen::VectorXd& r = basis.reportedEigenvalues();
+  if (&r == &basis.eigenvalues)
+    return eigenvalueEstimateName(EigenvalueEstimate::kRaw);
+  if (&r == &basis.extrapolated_eigenvalues)
+    return eigenvalueEstimateName(EigenvalueEstimate::kExtrapolated);
+  return eigenvalueEstimateName(EigenvalueEstimate::kCorrected);
+}
+
+bool
+writeEigenvalues(std::ostream& os, const HarmonicBasis& basis)
+{
+  const Eigen::VectorXd& reported = basis.reportedEigenvalues();
+  os << "# reported(" << reportedName(basis) << ") raw corrected extrapolated\n";
+  char line[160];
+  auto value = [](double v) { return std::isfinite(v) ? v : std::numeric_limits<double>::quiet_NaN(); };
+  for (Eigen::Index i = 0; i < basis.size(); ++i) {
+    const double ex = i < basis.extrapolated_eigenvalues.size() ? basis.extrapolated_eigenvalues(i)
+                                                                : std::numeric_limits<double>::quiet_NaN();
+    std::snprintf(line, sizeof(line), "%.17g %.17g %.17g %.17g\n", value(reported(i)), value(basis.eigenvalues(i)),
+                  value(basis.corrected_eigenvalues(i)), value(ex));
+    os << line;
+  }
+  return static_cast<bool>(os);
+}
+
+} // namespace
+
+int
+main(int argc, char** argv)
+{
+  const CommonOptions common = parseCommonOptions(argc, argv);
+  if (common.help) {
+    printHelp(argv[0]);
+    return 0;
+  }
+  std::string error;
+  if (!checkOptions(argc, argv, kValueOptions, kSwitches, error))
+    return fail(error);
+  const std::vector<std::string> pos = positionalArguments(argc, argv, kValueOptions);
+  if (pos.size() != 2)
+    return fail("expected IN.pcd OUT.pcd, got " + std::to_string(pos.size()) + " file argument(s) (see -h)");
+  const std::string in_path = pos[0], out_path = pos[1];
+  if (!hasPcdExtension(out_path))
+    return fail(out_path + ": the output must be a .pcd file");
+
+  // ---- options ----
+  std::string load_basis_path, basis_path, eigenvalues_path, fields_text, report_text = "extrapolated", op_name;
+  const bool load_mode = parseString(argc, argv, "-load_basis", load_basis_path) == ParseResult::kOk;
+  parseString(argc, argv, "-basis", basis_path);
+  parseString(argc, argv, "-eigenvalues", eigenvalues_path);
+  parseString(argc, argv, "-report", report_text);
+  if (load_mode)
+    for (const auto& o : kComputeOnly)
+      if (pcl::console::find_switch(argc, argv, o.c_str()))
+        return fail("option " + o + " does not apply with -load_basis (the basis is not computed)");
+
+  std::int64_t n = kDefaultBases;
+  if (parseInt64(argc, argv, "-n", n, 1, std::numeric_limits<int>::max(), error) == ParseResult::kError)
+    return fail(error);
+  bool all_fields = false, fields_given = false;
+  std::int64_t fields = kDefaultFields;
+  if (parseString(argc, argv, "-fields", fields_text) == ParseResult::kOk) {
+    fields_given = true;
+    if (fields_text == "all")
+      all_fields = true;
+    else if (parseInt64(argc, argv, "-fields", fields, 0, std::numeric_limits<int>::max(), error) ==
+             ParseResult::kError)
+      return fail("option -fields: '" + fields_text + "' is neither a count nor 'all'");
+  }
+  EigenvalueEstimate reported = EigenvalueEstimate::kExtrapolated;
+  if (!parseEstimate(report_text, reported))
+    return fail("option -report: '" + report_text + "' is not one of raw, corrected, extrapolated");
+
+  OperatorChoice choice;
+  choice.estimate_normals = pcl::console::find_switch(argc, argv, "-estimate_normals");
+  if (parseString(argc, argv, "-operator", op_name) == ParseResult::kOk) {
+    if (!parseOperatorType(op_name, choice.type))
+      return fail("option -operator: '" + op_name + "' is not one of pbmhb, belkin_sym, graph, kirchhoff, tutte");
+    if (choice.type == OperatorType::kBelkin)
+      return fail("option -operator: belkin (L_P^t) is not symmetric, its eigenvectors are no orthonormal basis; "
+                  "use belkin_sym");
+  }
+  const ParseResult t_given = parseDouble(argc, argv, "-t", choice.t, 1e-300, 1e300, error);
+  if (t_given == ParseResult::kError)
+    return fail(error);
+  const ParseResult delta_given = parseDouble(argc, argv, "-delta", choice.delta, 1e-300, 1e300, error);
+  if (delta_given == ParseResult::kError)
+    return fail(error);
+  const ParseResult factor_given = parseDouble(argc, argv, "-t_factor", choice.t_factor, 1e-6, 1e6, error);
+  if (factor_given == ParseResult::kError)
+    return fail(error);
+  if (delta_given == ParseResult::kOk && t_given != ParseResult::kOk)
+    return fail("option -delta needs -t (an explicit heat time)");
+  if (factor_given == ParseResult::kOk && t_given == ParseResult::kOk)
+    return fail("options -t and -t_factor exclude each other");
+  choice.explicit_t = t_given == ParseResult::kOk;
+  choice.relative = factor_given == ParseResult::kOk;
+  std::int64_t threads = 0;
+  if (parseInt64(argc, argv, "-threads", threads, 0, 4096, error) == ParseResult::kError)
+    return fail(error);
+  choice.threads = static_cast<unsigned int>(threads);
+  const double physical = physicalMemoryBytes();
+  double memory_gb = kDefaultMemoryFraction * physical / kGiB;
+  if (parseDouble(argc, argv, "-memory_limit", memory_gb, 0.0, 1e9, error) == ParseResult::kError)
+    return fail(error);
+
+  // Every output is checked before any work.
+  std::vector<std::string> outputs = {out_path};
+  for (const std::string* p : {&eigenvalues_path, &basis_path})
+    if (!p->empty()) {
+      for (const auto& o : outputs)
+        if (sameFile(*p, o))
+          return fail(*p + ": given as two different outputs");
+      outputs.push_back(*p);
+    }
+  std::vector<std::string> inputs = {in_path};
+  if (load_mode)
+    inputs.push_back(load_basis_path);
+  for (const auto& o : outputs)
+    if (!checkOutputPath(o, inputs, error))
+      return fail(error);
+
+  // ---- load ----
+  StageTimer timer(common.quiet);
+  timer.start("load");
+  pcl::PCLPointCloud2 cloud2;
+  if (!loadCloud(in_path, cloud2, error))
+    return fail(error);
+  Eigen::Matrix3Xd points;
+  if (!toMatrix3Xd(cloud2, points, error))
+    return fail(in_path + ": " + error);
+  const std::size_t finite_count = finiteRows(points).size();
+  if (finite_count == 0)
+    return fail(in_path + ": the cloud has no finite point");
+
+  HarmonicBasis basis;
+  LaplaceOperator op;
+  HeatTimeSelection selection;
+  std::array<std::size_t, kCellStatusCount> status{};
+  bool used_input_normals = false;
+  if (load_mode) {
+    timer.start("load basis");
+    if (!loadHarmonicBasis(load_basis_path, basis, error))
+      return fail(error);
+    if (!checkBasisMatchesCloud(basis, load_basis_path, in_path, points, error))
+      return fail(error);
+    basis.reported = reported;
+    timer.stop();
+  }
+  else {
+    if (static_cast<std::size_t>(n) > finite_count)
+      return fail("option -n: " + std::to_string(n) + " bases asked, the cloud has only " +
+                  std::to_string(finite_count) + " finite points");
+    timer.stop();
+    std::array<double, 3> seconds{};
+    if (!buildOperator(cloud2, in_path, choice, op, selection, seconds, status, used_input_normals, error))
+      return fail(error);
+    printStage(common.quiet, "areas (kNN, normals, cells)", seconds[0]);
+    printStage(common.quiet, "parameters", seconds[1]);
+    printStage(common.quiet, "assembly", seconds[2]);
+
+    HarmonicsOptions options;
+    options.number_of_bases = static_cast<int>(n);
+    options.reported = reported;
+    options.solver.memory_limit_bytes = static_cast<std::size_t>(memory_gb * kGiB);
+    Progress progress("eigen iterations", 1.0, common.quiet, 1.0);
+    options.solver.progress = &solverProgress;
+    options.solver.progress_user = &progress;
+    EigenSolverResult stats;
+    pcl::console::TicToc tic;
+    tic.tic();
+    bool ok = false;
+    {
+      ScopedVerbosity silence(pcl::console::L_ALWAYS); // our own component warning below
+      ok = computeManifoldHarmonics(op, options, basis, error, &stats);
+    }
+    if (!ok) {
+      if (error.find("GiB") != std::string::npos)
+        error += " (-memory_limit to change the limit)";
+      return fail("cannot compute the basis: " + error);
+    }
+    const double total = tic.toc() / 1000.0;
+    printStage(common.quiet, "eigen factorisation", stats.factorization_seconds);
+    printStage(common.quiet, "eigen iterations", stats.iteration_seconds);
+    printStage(common.quiet, "eigenvalue estimates",
+               std::max(0.0, total - stats.factorization_seconds - stats.iteration_seconds));
+    if (!basis_path.empty()) {
+      timer.start("save basis");
+      if (!saveHarmonicBasis(basis_path, basis, error))
+        return fail(error);
+      timer.stop();
+    }
+  }
+
+  // ---- fields ----
+  const Eigen::Index nb = basis.size();
+  Eigen::Index k = all_fields ? nb : static_cast<Eigen::Index>(fields);
+  if (k > nb) {
+    if (fields_given)
+      return fail("option -fields: " + fields_text + " fields asked, the basis has " + std::to_string(nb));
+    k = nb; // the default (16) on a smaller basis
+  }
+  timer.start("save");
+  const std::size_t N = static_cast<std::size_t>(points.cols());
+  Eigen::MatrixXd values = Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(N), k,
+                                                     std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t r = 0; r < basis.point_indices.size(); ++r)
+    values.row(basis.point_indices[r]) = basis.vectors.row(static_cast<Eigen::Index>(r)).head(k);
+  std::vector<std::string> names;
+  for (Eigen::Index i = 0; i < k; ++i)
+    names.push_back("h" + std::to_string(i));
+  if (!appendFields(cloud2, names, values, pcl::PCLPointField::FLOAT32, error))
+    return fail(error);
+  if (finite_count < N)
+    cloud2.is_dense = false;
+  if (!saveCloudAtomic(out_path, cloud2, common.ascii, inputs, error))
+    return fail(error);
+  if (!eigenvalues_path.empty() &&
+      !writeFileAtomic(eigenvalues_path, [&basis](std::ostream& os) { return writeEigenvalues(os, basis); },
+                       inputs, error))
+    return fail(error);
+  timer.stop();
+
+  // ---- report ----
+  if (!common.quiet) {
+    const OperatorParameters& p = basis.parameters;
+    print_info("points ");
+    print_value("%zu", N);
+    print_info(" (finite ");
+    print_value("%zu", finite_count);
+    print_info(")  bases ");
+    print_value("%lld", static_cast<long long>(nb));
+    print_info("  fields h0..h%lld\n", static_cast<long long>(k) - 1);
+    if (!load_mode)
+      print_info("normals %s\n", used_input_normals ? "from the input" : "estimated (PCA)");
+    print_info("operator ");
+    print_value("%s", operatorTypeName(p.type));
+    print_info("  t ");
+    print_value("%.6g", p.t);
+    print_info("  delta ");
+    print_value("%.6g", p.delta);
+    print_info("  h ");
+    print_value("%.6g", p.spacing);
+    if (p.spacing > 0.0 && p.t > 0.0)
+      print_info("  (t = %.3g h^2, delta = %.3g sqrt(t))", p.t / (p.spacing * p.spacing), p.delta / std::sqrt(p.t));
+    print_info("\n");
+    if (!load_mode) {
+      print_info("nonzeros per row ");
+      print_value("%.1f\n", static_cast<double>(op.stiffness.nonZeros()) / static_cast<double>(op.size()));
+      std::size_t invalid = 0;
+      for (int s = 1; s < kCellStatusCount; ++s)
+        invalid += s == static_cast<int>(CellStatus::kNonFinite) ? 0 : status[s];
+      if (invalid > 0)
+        print_info("cells not valid (open, slim, uncertified, isolated) %zu\n", invalid);
+      if (p.rule == ParameterRule::kAutomatic && !selection.converged)
+        pcl::console::print_warn("Warning: the automatic heat time did not pass its moment test (sampling too "
+                                 "irregular?); t = %.3g h^2, the candidate with the smallest error, is used\n",
+                                 selection.chosen_factor);
+    }
+    print_info("components ");
+    print_value("%d\n", basis.component_count);
+    if (basis.component_count > 1)
+      pcl::console::print_warn("Warning: the cloud has %d disconnected components: the first %d eigenvalues are 0 "
+                               "(one constant per component)\n",
+                               basis.component_count, basis.component_count);
+    const Eigen::VectorXd& ev = basis.reportedEigenvalues();
+    print_info("eigenvalues (%s):", reportedName(basis));
+    for (Eigen::Index i = 0; i < std::min<Eigen::Index>(kEigenvaluesShown, nb); ++i)
+      print_value(" %.6g", ev(i));
+    print_info(nb > kEigenvaluesShown ? " ...\n" : "\n");
+  }
+  return 0;
+}

@@ -1,0 +1,399 @@
+/*
+ * pcl_pbmh_laplacian: the discrete Laplace-Beltrami operator of a PCD cloud as Matrix Market files.
+ *
+ *   pcl_pbmh_laplacian IN.pcd [-stiffness S.mtx] [-mass B.mtx] [-operator NAME] [-t T] [-delta D]
+ *                      [-t_factor F] [-apply FIELD OUT.pcd]
+ *
+ * L = -M^-1 S (laplace_operator.h): S the stiffness (N x N, symmetric positive semidefinite for
+ * the symmetric operators), M = diag(mass). Rows are the finite points of the cloud in cloud
+ * order. Files are what scipy.io.mmread and MATLAB's mmread read; -apply writes L f of one field.
+ */
+#include "tool_common.h"
+
+#include <pcl_pbmh/laplace_operator.h>
+#include <pcl_pbmh/point_laplacian.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <limits>
+#include <string>
+#include <vector>
+
+using namespace pcl_pbmh;
+using namespace pcl_pbmh::tools;
+
+namespace {
+
+using pcl::console::print_info;
+using pcl::console::print_value;
+
+const std::vector<std::string> kValueOptions = {"-stiffness", "-mass",     "-operator", "-t",
+                                                "-delta",     "-t_factor", "-threads"};
+const std::vector<std::string> kSwitches = {"-estimate_normals"};
+
+void
+printHelp(const char* prog)
+{
+  const HeatKernelOptions d;
+  print_info("Discrete Laplace-Beltrami operator of a point cloud, L = -M^-1 S, as Matrix Market files.\n\n");
+  print_info("Usage: %s IN.pcd [options]\n\n", prog);
+  print_info("Rows and columns are the finite points of the cloud, in cloud order (non-finite points\n"
+             "have no row). Sign convention: S is positive semidefinite (S 1 = 0), L approximates the\n"
+             "analytic Laplacian (L z = -2 z on the unit sphere), S h = lambda M h has lambda >= 0.\n\n");
+  print_info("Options (default in brackets):\n");
+  print_info("  -stiffness S.mtx    write S: 'coordinate real symmetric' (lower triangle) for symmetric\n"
+             "                      operators, 'coordinate real general' otherwise, 17 digits  [not written]\n");
+  print_info("  -mass B.mtx         write M as a diagonal 'coordinate real symmetric' matrix (N entries)\n"
+             "                      [not written]\n");
+  print_info("  -apply FIELD OUT.pcd  write the cloud with a new float field L_FIELD = L f, f any numeric\n"
+             "                      COUNT-1 field (x, z, h1, ...); NaN on non-finite points  [not written]\n");
+  print_info("  -operator NAME      pbmhb | belkin | belkin_sym | graph | kirchhoff | tutte  [");
+  print_value("pbmhb");
+  print_info("]\n  -t T                explicit heat time, squared input units  [automatic, from the cloud]\n");
+  print_info("  -delta D            explicit kernel cutoff (with -t), input units  [");
+  print_value("%g", d.cutoff_factor);
+  print_info(" sqrt(t)]\n  -t_factor F         heat time relative to the sampling spacing: t = F h^2  [automatic]\n");
+  print_info("  -estimate_normals   ignore normals in the input and estimate them\n");
+  print_info("  -threads T          threads, 0 = all cores (results do not depend on it)  [");
+  print_value("0");
+  print_info("]\n  -ascii              write the -apply PCD as ASCII  [binary compressed]\n");
+  print_info("  -quiet              print errors only\n");
+  print_info("  -h, --help          this help\n");
+}
+
+void
+printStage(bool quiet, const char* name, double seconds)
+{
+  if (quiet)
+    return;
+  std::fprintf(stderr, "%s: %.3f s\n", name, seconds);
+  std::fflush(stderr);
+}
+
+/// Output checks made before any work (the write itself checks again).
+bool
+checkOutputPath(const std::string& out, const std::vector<std::string>& inputs, std::string& error)
+{
+  namespace fs = std::filesystem;
+  for (const auto& in : inputs)
+    if (sameFile(out, in)) {
+      error = out + ": output is the same file as input " + in + "; refusing to overwrite the input";
+      return false;
+    }
+  std::error_code ec;
+  if (fs::is_directory(out, ec)) {
+    error = out + ": output is an existing directory";
+    return false;
+  }
+  fs::path dir = fs::path(out).parent_path();
+  if (dir.empty())
+    dir = ".";
+  if (!fs::is_directory(dir, ec)) {
+    error = out + ": output directory " + dir.string() + " does not exist";
+    return false;
+  }
+  if (::access(dir.c_str(), W_OK) != 0) {
+    error = out + ": cannot write to directory " + dir.string() + " (" + errnoText(errno) + ")";
+    return false;
+  }
+  return true;
+}
+
+struct OperatorChoice
+{
+  OperatorType type = OperatorType::kPbmhb;
+  bool explicit_t = false;
+  double t = 0.0, delta = 0.0;
+  bool relative = false;
+  double t_factor = 0.5;
+  bool estimate_normals = false;
+  unsigned int threads = 0;
+};
+
+template <typename PointT, typename NormalT>
+bool
+buildOperatorWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
+                  const typename pcl::PointCloud<NormalT>::Ptr& normals, const OperatorChoice& c,
+                  LaplaceOperator& op, std::array<double, 3>& seconds, std::string& error)
+{
+  PointLaplacian<PointT, NormalT> laplacian;
+  laplacian.setInputCloud(cloud);
+  if (normals)
+    laplacian.setInputNormals(normals);
+  laplacian.setOperatorType(c.type);
+  if (c.explicit_t)
+    laplacian.setHeatTime(c.t, c.delta);
+  else if (c.relative)
+    laplacian.setRelativeHeatTime(c.t_factor);
+  laplacian.setNumberOfThreads(c.threads);
+  bool ok = false;
+  {
+    // The library's own messages would precede ours; the reason comes back in getLastError().
+    ScopedVerbosity silence(pcl::console::L_ALWAYS);
+    ok = laplacian.compute(op);
+  }
+  if (!ok) {
+    error = "cannot build the operator: " + laplacian.getLastError();
+    return false;
+  }
+  seconds = laplacian.getStageSeconds();
+  return true;
+}
+
+bool
+buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, const OperatorChoice& c,
+              LaplaceOperator& op, std::array<double, 3>& seconds, bool& used_input_normals, std::string& error)
+{
+  used_input_normals = hasNormals(cloud2) && !c.estimate_normals;
+  if (used_input_normals) {
+    pcl::PointCloud<pcl::PointNormal>::Ptr pn(new pcl::PointCloud<pcl::PointNormal>);
+    if (!toPointNormal(cloud2, *pn, error)) {
+      error = in_path + ": " + error;
+      return false;
+    }
+    return buildOperatorWith<pcl::PointNormal, pcl::PointNormal>(pn, pn, c, op, seconds, error);
+  }
+  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
+  if (!toPointXYZ(cloud2, *xyz, error)) {
+    error = in_path + ": " + error;
+    return false;
+  }
+  return buildOperatorWith<pcl::PointXYZ, pcl::Normal>(xyz, nullptr, c, op, seconds, error);
+}
+
+/// One '%' comment line describing the operator (Matrix Market allows comments after the banner).
+std::string
+describe(const LaplaceOperator& op, const std::string& what, const std::string& in_path)
+{
+  char buf[512];
+  std::snprintf(buf, sizeof(buf),
+                "%% pcl_pbmh %s of %s: operator %s, t %.17g, delta %.17g, h %.17g; L = -M^-1 S; rows: the %lld "
+                "finite points of the cloud in cloud order\n",
+                what.c_str(), in_path.c_str(), operatorTypeName(op.parameters.type), op.parameters.t,
+                op.parameters.delta, op.parameters.spacing, static_cast<long long>(op.size()));
+  return buf;
+}
+
+/// S as Matrix Market coordinate: the lower triangle (row >= column) when symmetric, all entries
+/// otherwise; 1-based indices, 17 significant digits (round trip of doubles).
+bool
+writeStiffness(std::ostream& os, const LaplaceOperator& op, const std::string& comment, Progress& progress)
+{
+  const Eigen::SparseMatrix<double>& S = op.stiffness;
+  std::int64_t count = 0;
+  for (Eigen::Index j = 0; j < S.outerSize(); ++j)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(S, j); it; ++it)
+      if (!op.symmetric || it.row() >= it.col())
+        ++count;
+  os << "%%MatrixMarket matrix coordinate real " << (op.symmetric ? "symmetric" : "general") << "\n" << comment;
+  os << S.rows() << " " << S.cols() << " " << count << "\n";
+  char line[96];
+  for (Eigen::Index j = 0; j < S.outerSize(); ++j) {
+    for (Eigen::SparseMatrix<double>::InnerIterator it(S, j); it; ++it)
+      if (!op.symmetric || it.row() >= it.col()) {
+        const int len = std::snprintf(line, sizeof(line), "%lld %lld %.17g\n", static_cast<long long>(it.row()) + 1,
+                                      static_cast<long long>(it.col()) + 1, it.value());
+        os.write(line, len);
+      }
+    if ((j & 1023) == 0)
+      progress.update(static_cast<double>(j));
+  }
+  return static_cast<bool>(os);
+}
+
+/// M = diag(mass) as a symmetric coordinate matrix with N diagonal entries.
+bool
+writeMass(std::ostream& os, const LaplaceOperator& op, const std::string& comment)
+{
+  const Eigen::Index N = op.size();
+  os << "%%MatrixMarket matrix coordinate real symmetric\n" << comment << N << " " << N << " " << N << "\n";
+  char line[96];
+  for (Eigen::Index i = 0; i < N; ++i) {
+    const int len = std::snprintf(line, sizeof(line), "%lld %lld %.17g\n", static_cast<long long>(i) + 1,
+                                  static_cast<long long>(i) + 1, op.mass(i));
+    os.write(line, len);
+  }
+  return static_cast<bool>(os);
+}
+
+} // namespace
+
+int
+main(int argc, char** argv)
+{
+  const CommonOptions common = parseCommonOptions(argc, argv);
+  if (common.help) {
+    printHelp(argv[0]);
+    return 0;
+  }
+  std::string error;
+  // -apply takes two values (FIELD OUT.pcd), which checkOptions does not know: take it out first.
+  std::string apply_field, apply_out;
+  std::vector<char*> args;
+  for (int i = 0; i < argc; ++i) {
+    if (i > 0 && std::string(argv[i]) == "-apply") {
+      if (!apply_field.empty())
+        return fail("option -apply given twice");
+      if (i + 2 >= argc)
+        return fail("option -apply needs two values: FIELD OUT.pcd");
+      apply_field = argv[i + 1];
+      apply_out = argv[i + 2];
+      if (apply_field.empty())
+        return fail("option -apply: empty field name");
+      if (!hasPcdExtension(apply_out))
+        return fail("option -apply: " + apply_out + ": the output must be a .pcd file");
+      i += 2;
+      continue;
+    }
+    args.push_back(argv[i]);
+  }
+  const int ac = static_cast<int>(args.size());
+  char** av = args.data();
+  if (!checkOptions(ac, av, kValueOptions, kSwitches, error))
+    return fail(error);
+  const std::vector<std::string> pos = positionalArguments(ac, av, kValueOptions);
+  if (pos.size() != 1)
+    return fail("expected one input IN.pcd, got " + std::to_string(pos.size()) + " file argument(s) (see -h)");
+  const std::string in_path = pos[0];
+
+  OperatorChoice choice;
+  choice.estimate_normals = pcl::console::find_switch(ac, av, "-estimate_normals");
+  std::string op_name, stiffness_path, mass_path;
+  if (parseString(ac, av, "-operator", op_name) == ParseResult::kOk && !parseOperatorType(op_name, choice.type))
+    return fail("option -operator: '" + op_name +
+                "' is not one of pbmhb, belkin, belkin_sym, graph, kirchhoff, tutte");
+  parseString(ac, av, "-stiffness", stiffness_path);
+  parseString(ac, av, "-mass", mass_path);
+  const ParseResult t_given = parseDouble(ac, av, "-t", choice.t, 1e-300, 1e300, error);
+  if (t_given == ParseResult::kError)
+    return fail(error);
+  const ParseResult delta_given = parseDouble(ac, av, "-delta", choice.delta, 1e-300, 1e300, error);
+  if (delta_given == ParseResult::kError)
+    return fail(error);
+  const ParseResult factor_given = parseDouble(ac, av, "-t_factor", choice.t_factor, 1e-6, 1e6, error);
+  if (factor_given == ParseResult::kError)
+    return fail(error);
+  if (delta_given == ParseResult::kOk && t_given != ParseResult::kOk)
+    return fail("option -delta needs -t (an explicit heat time)");
+  if (factor_given == ParseResult::kOk && t_given == ParseResult::kOk)
+    return fail("options -t and -t_factor exclude each other");
+  choice.explicit_t = t_given == ParseResult::kOk;
+  choice.relative = factor_given == ParseResult::kOk;
+  std::int64_t threads = 0;
+  if (parseInt64(ac, av, "-threads", threads, 0, 4096, error) == ParseResult::kError)
+    return fail(error);
+  choice.threads = static_cast<unsigned int>(threads);
+
+  std::vector<std::string> outputs;
+  for (const std::string* p : {&stiffness_path, &mass_path, &apply_out})
+    if (!p->empty()) {
+      for (const auto& o : outputs)
+        if (sameFile(*p, o))
+          return fail(*p + ": given as two different outputs");
+      if (!checkOutputPath(*p, {in_path}, error))
+        return fail(error);
+      outputs.push_back(*p);
+    }
+
+  StageTimer timer(common.quiet);
+  timer.start("load");
+  pcl::PCLPointCloud2 cloud2;
+  if (!loadCloud(in_path, cloud2, error))
+    return fail(error);
+  std::vector<double> field;
+  if (!apply_field.empty()) {
+    const int fi = fieldIndex(cloud2, apply_field);
+    if (fi < 0)
+      return fail(in_path + ": option -apply: the cloud has no field '" + apply_field + "'");
+    if (cloud2.fields[fi].count > 1)
+      return fail(in_path + ": option -apply: field '" + apply_field + "' has COUNT " +
+                  std::to_string(cloud2.fields[fi].count) + "; a scalar (COUNT 1) field is needed");
+    if (!getFieldAsDouble(cloud2, apply_field, field, error))
+      return fail(in_path + ": " + error);
+  }
+  timer.stop();
+
+  LaplaceOperator op;
+  std::array<double, 3> seconds{};
+  bool used_input_normals = false;
+  if (!buildOperator(cloud2, in_path, choice, op, seconds, used_input_normals, error))
+    return fail(error);
+  printStage(common.quiet, "areas (kNN, normals, cells)", seconds[0]);
+  printStage(common.quiet, "parameters", seconds[1]);
+  printStage(common.quiet, "assembly", seconds[2]);
+  const Eigen::Index N = op.size();
+
+  // f on the operator rows; a NaN there would spread to every neighbour through S.
+  Eigen::VectorXd f;
+  if (!apply_field.empty()) {
+    f.resize(N);
+    std::size_t bad = 0;
+    for (Eigen::Index r = 0; r < N; ++r) {
+      f(r) = field[static_cast<std::size_t>(op.point_indices[r])];
+      bad += std::isfinite(f(r)) ? 0 : 1;
+    }
+    if (bad > 0)
+      return fail(in_path + ": option -apply: field '" + apply_field + "' is not finite at " + std::to_string(bad) +
+                  " finite point(s)");
+  }
+
+  if (!stiffness_path.empty()) {
+    timer.start("write stiffness");
+    Progress progress("write stiffness", static_cast<double>(std::max<Eigen::Index>(N, 1)), common.quiet, 1.0);
+    const std::string comment = describe(op, "stiffness S", in_path);
+    if (!writeFileAtomic(stiffness_path,
+                         [&](std::ostream& os) { return writeStiffness(os, op, comment, progress); }, in_path,
+                         error))
+      return fail(error);
+  }
+  if (!mass_path.empty()) {
+    timer.start("write mass");
+    const std::string comment = describe(op, "mass M (diagonal)", in_path);
+    if (!writeFileAtomic(mass_path, [&](std::ostream& os) { return writeMass(os, op, comment); }, in_path, error))
+      return fail(error);
+  }
+  if (!apply_field.empty()) {
+    timer.start("apply and save");
+    const Eigen::VectorXd lf = op.apply(f);
+    Eigen::MatrixXd values = Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(pointCount(cloud2)), 1,
+                                                       std::numeric_limits<double>::quiet_NaN());
+    for (Eigen::Index r = 0; r < N; ++r)
+      values(op.point_indices[r], 0) = lf(r);
+    if (!appendFields(cloud2, {"L_" + apply_field}, values, pcl::PCLPointField::FLOAT32, error))
+      return fail(error);
+    if (static_cast<std::uint64_t>(N) < pointCount(cloud2))
+      cloud2.is_dense = false;
+    if (!saveCloudAtomic(apply_out, cloud2, common.ascii, in_path, error))
+      return fail(error);
+  }
+  timer.stop();
+
+  if (!common.quiet) {
+    const OperatorParameters& p = op.parameters;
+    print_info("points ");
+    print_value("%llu", static_cast<unsigned long long>(pointCount(cloud2)));
+    print_info(" (rows ");
+    print_value("%lld", static_cast<long long>(N));
+    print_info(")  normals %s\n", used_input_normals ? "from the input" : "estimated (PCA)");
+    print_info("operator ");
+    print_value("%s", operatorTypeName(p.type));
+    print_info(" (%s)  t ", op.symmetric ? "symmetric" : "not symmetric");
+    print_value("%.6g", p.t);
+    print_info("  delta ");
+    print_value("%.6g", p.delta);
+    print_info("  h ");
+    print_value("%.6g", p.spacing);
+    if (p.spacing > 0.0 && p.t > 0.0)
+      print_info("  (t = %.3g h^2, delta = %.3g sqrt(t))", p.t / (p.spacing * p.spacing), p.delta / std::sqrt(p.t));
+    print_info("\nnonzeros per row ");
+    print_value("%.1f\n", static_cast<double>(op.stiffness.nonZeros()) / static_cast<double>(std::max<Eigen::Index>(N, 1)));
+    if (outputs.empty())
+      print_info("nothing written (no -stiffness, -mass or -apply)\n");
+  }
+  return 0;
+}
