@@ -748,8 +748,13 @@ radialSpread(const Eigen::Matrix3Xd& p)
 
 TEST_F(HarmonicsTools, LowPassReducesRadialNoise)
 {
-  writeShape("noisy.pcd", pcl_pbmh::makeNoisySphere(1500, 0.02, 5), true);
-  ASSERT_EQ(run("pcl_pbmh_filter", q("noisy.pcd") + " " + q("f.pcd") + " -n 25"), 0) << err_;
+  // One basis for both filters (computed once: the eigen solve dominates the test's time).
+  writeShape("noisy.pcd", pcl_pbmh::makeNoisySphere(1000, 0.02, 5), true);
+  ASSERT_EQ(run("pcl_pbmh_harmonics",
+                q("noisy.pcd") + " " + q("h.pcd") + " -n 25 -fields 0 -basis " + q("b.pbmh") + " -quiet"),
+            0)
+      << err_;
+  ASSERT_EQ(run("pcl_pbmh_filter", q("noisy.pcd") + " " + q("f.pcd") + " -basis " + q("b.pbmh")), 0) << err_;
   EXPECT_NE(out_.find("displacement"), std::string::npos) << out_;
   const pcl::PCLPointCloud2 in = load("noisy.pcd"), out = load("f.pcd");
   EXPECT_EQ(fieldNames(out), fieldNames(in)); // x, y, z in place, every other field kept
@@ -762,8 +767,11 @@ TEST_F(HarmonicsTools, LowPassReducesRadialNoise)
   const Eigen::Matrix3Xd p = positionsOf(out);
   EXPECT_NEAR(p.colwise().norm().mean(), 1.0, 0.02);
 
-  // The smooth low-pass also removes noise, less sharply.
-  ASSERT_EQ(run("pcl_pbmh_filter", q("noisy.pcd") + " " + q("s.pcd") + " -n 25 -filter smooth -quiet"), 0) << err_;
+  // The smooth low-pass also removes the noise.
+  ASSERT_EQ(run("pcl_pbmh_filter", q("noisy.pcd") + " " + q("s.pcd") + " -basis " + q("b.pbmh") +
+                                       " -filter smooth -quiet"),
+            0)
+      << err_;
   EXPECT_LT(radialSpread(positionsOf(load("s.pcd"))), 0.5 * before);
 }
 
@@ -960,7 +968,7 @@ TEST_F(HarmonicsTools, SalientPointsAreScaleInvariant)
 {
   // Scaling by 2 is exact in floating point, and the whole pipeline is scale invariant (t ~ h^2,
   // delta ~ h, the default radius is delta): the same points are selected.
-  const auto eight = pcl_pbmh::makeEight(1200, 1.0, 2);
+  const auto eight = pcl_pbmh::makeEight(800, 1.0, 2);
   writeShape("e1.pcd", eight, false);
   writeShape("e2.pcd", eight, false, {}, 2.0);
   ASSERT_EQ(run("pcl_pbmh_salient", q("e1.pcd") + " " + q("s1.pcd") + " -n 10 -indices " + q("i1.txt") + " -quiet"),
