@@ -3,6 +3,8 @@
  */
 #include <pcl_pbmh/radius_graph.h>
 
+#include "radius_rows.h"
+
 #include <omp.h>
 
 #include <algorithm>
@@ -78,8 +80,9 @@ makeAxisMap(double lo, double hi, double radius)
 
 } // namespace
 
-RadiusGraph
-buildRadiusGraph(const Eigen::Matrix3Xd& points, double radius, unsigned int num_threads)
+namespace detail {
+
+RadiusGrid::RadiusGrid(const Eigen::Matrix3Xd& points, double radius)
 {
   // radius^2 must be finite too: with r^2 = inf the test d2 <= r^2 would accept overflowed
   // distances (inf), i.e. every pair, which is not what a caller of a finite radius means.
@@ -88,22 +91,17 @@ buildRadiusGraph(const Eigen::Matrix3Xd& points, double radius, unsigned int num
                                 "(with a finite square), got " + std::to_string(radius));
   if (points.cols() >= static_cast<Eigen::Index>(std::numeric_limits<int>::max()))
     throw std::invalid_argument("pcl_pbmh::buildRadiusGraph: too many points for int indices");
-
-  const int n = static_cast<int>(points.cols());
-  const int threads = num_threads == 0 ? omp_get_max_threads() : static_cast<int>(num_threads);
-  const double r2 = radius * radius;
-
-  RadiusGraph graph;
-  graph.radius = radius;
-  graph.offsets.assign(static_cast<std::size_t>(n) + 1, 0);
+  n_ = static_cast<int>(points.cols());
+  radius_ = radius;
+  r2_ = radius * radius;
 
   // Bounding box of the finite points.
   std::array<double, 3> lo, hi;
   lo.fill(std::numeric_limits<double>::infinity());
   hi.fill(-std::numeric_limits<double>::infinity());
-  std::vector<char> finite(n, 0);
+  std::vector<char> finite(n_, 0);
   int finite_count = 0;
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < n_; ++i) {
     const auto p = points.col(i);
     if (!(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2])))
       continue;
@@ -114,8 +112,9 @@ buildRadiusGraph(const Eigen::Matrix3Xd& points, double radius, unsigned int num
       hi[k] = std::max(hi[k], p[k]);
     }
   }
+  cell_start_.assign(1, 0);
   if (finite_count == 0)
-    return graph;
+    return;
 
   const std::array<AxisMap, 3> maps = {makeAxisMap(lo[0], hi[0], radius), makeAxisMap(lo[1], hi[1], radius),
                                        makeAxisMap(lo[2], hi[2], radius)};
@@ -123,7 +122,7 @@ buildRadiusGraph(const Eigen::Matrix3Xd& points, double radius, unsigned int num
   // All finite points sorted by (cell, index): a total order, so everything below is deterministic.
   std::vector<GridEntry> sorted;
   sorted.reserve(finite_count);
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < n_; ++i) {
     if (!finite[i])
       continue;
     const auto p = points.col(i);
@@ -132,115 +131,140 @@ buildRadiusGraph(const Eigen::Matrix3Xd& points, double radius, unsigned int num
   std::sort(sorted.begin(), sorted.end(), [](const GridEntry& a, const GridEntry& b) {
     return std::tie(a.cx, a.cy, a.cz, a.index) < std::tie(b.cx, b.cy, b.cz, b.index);
   });
-  // Coordinates in grid order, so that the inner loop reads memory contiguously.
-  std::vector<double> sorted_xyz(3 * static_cast<std::size_t>(finite_count));
-  std::vector<int> sorted_index(finite_count);
+  // Coordinates in grid order, so that the inner loops read memory contiguously.
+  sorted_xyz_.resize(3 * static_cast<std::size_t>(finite_count));
+  sorted_index_.resize(finite_count);
+  cell_start_.clear();
   for (int s = 0; s < finite_count; ++s) {
     const int j = sorted[s].index;
-    sorted_index[s] = j;
+    sorted_index_[s] = j;
     for (int k = 0; k < 3; ++k)
-      sorted_xyz[3 * static_cast<std::size_t>(s) + k] = points(k, j);
-  }
-  // Occupied cells: cells[u] is the first entry of cell u, cell_start[u] its first sorted position.
-  std::vector<GridEntry> cells;
-  std::vector<int> cell_start;
-  for (int s = 0; s < finite_count; ++s) {
+      sorted_xyz_[3 * static_cast<std::size_t>(s) + k] = points(k, j);
     if (s == 0 || cellLess(sorted[s - 1], sorted[s].cx, sorted[s].cy, sorted[s].cz)) {
-      cells.push_back(sorted[s]);
-      cell_start.push_back(s);
+      cells_.push_back(Cell{sorted[s].cx, sorted[s].cy, sorted[s].cz});
+      cell_start_.push_back(s);
     }
   }
-  const int num_cells = static_cast<int>(cells.size());
-  cell_start.push_back(finite_count);
-  std::vector<GridEntry>().swap(sorted);
+  cell_start_.push_back(finite_count);
+}
 
-  // Queries run in grid order (cell by cell), not in point order: the 9 column searches are done
-  // once per cell, and consecutive queries touch the same candidates (measured ~5x faster than
-  // point order on 1M points, from cache misses alone).
+int
+RadiusGrid::candidateRanges(int u, std::array<std::pair<int, int>, 9>& ranges) const
+{
+  const Cell& cu = cells_[u];
+  const auto less = [](const Cell& e, std::int64_t cx, std::int64_t cy, std::int64_t cz) {
+    return std::tie(e.cx, e.cy, e.cz) < std::tie(cx, cy, cz);
+  };
+  int nr = 0;
+  for (std::int64_t dx = -1; dx <= 1; ++dx) {
+    for (std::int64_t dy = -1; dy <= 1; ++dy) {
+      const std::int64_t cx = cu.cx + dx, cy = cu.cy + dy;
+      // Cells (cx, cy, cz-1 .. cz+1) are contiguous in the sorted order: one range each.
+      const auto first = std::lower_bound(cells_.begin(), cells_.end(), 0,
+                                          [&](const Cell& e, int) { return less(e, cx, cy, cu.cz - 1); });
+      const auto last = std::lower_bound(first, cells_.end(), 0,
+                                         [&](const Cell& e, int) { return less(e, cx, cy, cu.cz + 2); });
+      if (first != last)
+        ranges[nr++] = {cell_start_[first - cells_.begin()], cell_start_[last - cells_.begin()]};
+    }
+  }
+  return nr;
+}
+
+void
+CellCandidates::gather(const RadiusGrid& grid, int u, bool by_index)
+{
+  std::array<std::pair<int, int>, 9> ranges;
+  const int nr = grid.candidateRanges(u, ranges);
+  int m = 0;
+  for (int r = 0; r < nr; ++r)
+    m += ranges[r].second - ranges[r].first;
+  index.resize(m);
+  position.resize(m);
+  x.resize(m);
+  y.resize(m);
+  z.resize(m);
+  if (by_index) {
+    // One sort of (index, position) keys per cell replaces a sort per row.
+    keys.resize(m);
+    int k = 0;
+    for (int r = 0; r < nr; ++r)
+      for (int s = ranges[r].first; s < ranges[r].second; ++s)
+        keys[k++] = (static_cast<std::uint64_t>(grid.pointAt(s)) << 32) | static_cast<std::uint32_t>(s);
+    std::sort(keys.begin(), keys.end());
+    for (k = 0; k < m; ++k) {
+      const int s = static_cast<int>(keys[k] & 0xffffffffu);
+      position[k] = s;
+    }
+  }
+  else {
+    int k = 0;
+    for (int r = 0; r < nr; ++r)
+      for (int s = ranges[r].first; s < ranges[r].second; ++s)
+        position[k++] = s;
+  }
+  for (int k = 0; k < m; ++k) {
+    const int s = position[k];
+    index[k] = grid.pointAt(s);
+    const double* p = grid.xyz(s);
+    x[k] = p[0];
+    y[k] = p[1];
+    z[k] = p[2];
+  }
+}
+
+} // namespace detail
+
+RadiusGraph
+buildRadiusGraph(const Eigen::Matrix3Xd& points, double radius, unsigned int num_threads)
+{
+  const detail::RadiusGrid grid(points, radius); // validates radius and size
+  const int n = grid.size();
+  const int threads = num_threads == 0 ? omp_get_max_threads() : static_cast<int>(num_threads);
+  const double r2 = grid.squaredRadius();
+
+  RadiusGraph graph;
+  graph.radius = radius;
+  graph.offsets.assign(static_cast<std::size_t>(n) + 1, 0);
+  if (grid.finiteCount() == 0)
+    return graph;
+
+  // Queries run in grid order (cell by cell), not in point order: consecutive queries touch the
+  // same candidates (measured ~5x faster than point order on 1M points, from cache misses alone).
   //
   // Two passes over the same candidates: the first counts each row, a prefix sum gives the row
   // offsets, the second writes each row straight into its final place. Re-testing the distances is
   // cheaper than buffering the rows per chunk and copying them (measured: the buffers' page faults
   // and copies cost more than the arithmetic), and the result is trivially independent of the
   // thread count and schedule: every row is computed from the same data in the same order.
-  const auto column_ranges = [&](int u, std::array<std::pair<int, int>, 9>& ranges) {
-    const GridEntry& cu = cells[u];
-    int nr = 0;
-    for (std::int64_t dx = -1; dx <= 1; ++dx) {
-      for (std::int64_t dy = -1; dy <= 1; ++dy) {
-        const std::int64_t cx = cu.cx + dx, cy = cu.cy + dy;
-        // Cells (cx, cy, cz-1 .. cz+1) are contiguous in the sorted order: one range each.
-        const auto first = std::lower_bound(cells.begin(), cells.end(), 0, [&](const GridEntry& e, int) {
-          return cellLess(e, cx, cy, cu.cz - 1);
-        });
-        const auto last = std::lower_bound(
-            first, cells.end(), 0, [&](const GridEntry& e, int) { return cellLess(e, cx, cy, cu.cz + 2); });
-        if (first != last)
-          ranges[nr++] = {cell_start[first - cells.begin()], cell_start[last - cells.begin()]};
-      }
+  // Pass 1: row lengths (the query itself is always a candidate at distance 0: subtract it).
+  detail::forEachCell(grid, threads, false, [&](detail::CellCandidates& c, int u) {
+    for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
+      c.distances(grid, si);
+      graph.offsets[grid.pointAt(si) + 1] = c.countWithin(r2) - 1;
     }
-    return nr;
-  };
-  // Calls visit(sorted position s, squared distance) for every neighbour of the point at sorted
-  // position si.
-  const auto for_each_neighbour = [&](int si, const std::array<std::pair<int, int>, 9>& ranges, int nr,
-                                      auto&& visit) {
-    const double xi = sorted_xyz[3 * static_cast<std::size_t>(si)];
-    const double yi = sorted_xyz[3 * static_cast<std::size_t>(si) + 1];
-    const double zi = sorted_xyz[3 * static_cast<std::size_t>(si) + 2];
-    for (int r = 0; r < nr; ++r) {
-      for (int s = ranges[r].first; s < ranges[r].second; ++s) {
-        // dx = x_i - x_j: swapping i and j only flips signs, so d2 is bitwise symmetric.
-        const double ex = xi - sorted_xyz[3 * static_cast<std::size_t>(s)];
-        const double ey = yi - sorted_xyz[3 * static_cast<std::size_t>(s) + 1];
-        const double ez = zi - sorted_xyz[3 * static_cast<std::size_t>(s) + 2];
-        const double d2 = ex * ex + ey * ey + ez * ez;
-        if (d2 <= r2 && s != si)
-          visit(s, d2);
-      }
-    }
-  };
-
-  // Pass 1: row lengths.
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 256)
-  for (int u = 0; u < num_cells; ++u) {
-    std::array<std::pair<int, int>, 9> ranges;
-    const int nr = column_ranges(u, ranges);
-    for (int si = cell_start[u]; si < cell_start[u + 1]; ++si) {
-      std::int64_t count = 0;
-      for_each_neighbour(si, ranges, nr, [&](int, double) { ++count; });
-      graph.offsets[sorted_index[si] + 1] = count;
-    }
-  }
+  });
   for (int i = 0; i < n; ++i)
     graph.offsets[i + 1] += graph.offsets[i];
   const std::int64_t total = graph.offsets[n];
   graph.indices.resize(static_cast<std::size_t>(total));
   graph.squared_distances.resize(static_cast<std::size_t>(total));
 
-  // Pass 2: fill each row in place, sorted by neighbour index.
-#pragma omp parallel num_threads(threads)
-  {
-    std::vector<std::pair<int, double>> row; // per-thread scratch
-#pragma omp for schedule(dynamic, 256)
-    for (int u = 0; u < num_cells; ++u) {
-      std::array<std::pair<int, int>, 9> ranges;
-      const int nr = column_ranges(u, ranges);
-      for (int si = cell_start[u]; si < cell_start[u + 1]; ++si) {
-        row.clear();
-        for_each_neighbour(si, ranges, nr, [&](int s, double d2) { row.emplace_back(sorted_index[s], d2); });
-        std::sort(row.begin(), row.end(), [](const std::pair<int, double>& a, const std::pair<int, double>& b) {
-          return a.first < b.first;
-        });
-        std::int64_t at = graph.offsets[sorted_index[si]];
-        for (const auto& e : row) {
-          graph.indices[at] = e.first;
-          graph.squared_distances[at] = e.second;
+  // Pass 2: fill each row in place; candidates are in ascending point index, so rows are too.
+  detail::forEachCell(grid, threads, true, [&](detail::CellCandidates& c, int u) {
+    const int m = c.size();
+    for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
+      c.distances(grid, si);
+      std::int64_t at = graph.offsets[grid.pointAt(si)];
+      for (int k = 0; k < m; ++k) {
+        if (c.d2[k] <= r2 && c.position[k] != si) {
+          graph.indices[at] = c.index[k];
+          graph.squared_distances[at] = c.d2[k];
           ++at;
         }
       }
     }
-  }
+  });
   return graph;
 }
 

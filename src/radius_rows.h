@@ -1,0 +1,144 @@
+/*
+ * pcl_pbmh (internal, not installed): the uniform grid behind every epsilon-ball query of the
+ * library, and the "visit radius rows" mechanism shared by buildRadiusGraph() and the heat-kernel
+ * assembly (assembleHeatKernelOperator), so that the operator is written straight into its sparse
+ * arrays without first storing the radius graph (which would double the peak memory).
+ */
+#pragma once
+
+#include <Eigen/Core>
+
+#include <array>
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+namespace pcl_pbmh {
+namespace detail {
+
+/** \brief The finite points of a 3 x N cloud sorted into a uniform grid of cell side >= radius.
+ *
+ * Points are ordered by (cell x, cell y, cell z, point index); "sorted position" s in [0, F) (F
+ * finite points) refers to that order. Every pair within `radius` lies in the same or adjacent
+ * cells (see AxisMap in radius_graph.cpp for why this holds despite rounding). */
+class RadiusGrid
+{
+public:
+  /** \brief Build the grid.
+   * \param[in] points 3 x N coordinates (non-finite columns are left out)
+   * \param[in] radius ball radius, > 0 with a finite square
+   * \throws std::invalid_argument for a bad radius or N >= INT_MAX */
+  RadiusGrid(const Eigen::Matrix3Xd& points, double radius);
+
+  double radius() const { return radius_; }
+  double squaredRadius() const { return r2_; }
+  /// Number of points of the cloud (finite or not).
+  int size() const { return n_; }
+  /// Number of finite points (sorted positions).
+  int finiteCount() const { return static_cast<int>(sorted_index_.size()); }
+  /// Number of occupied cells.
+  int cellCount() const { return static_cast<int>(cell_start_.size()) - 1; }
+  /// Sorted positions of cell u: [cellBegin(u), cellEnd(u)).
+  int cellBegin(int u) const { return cell_start_[u]; }
+  int cellEnd(int u) const { return cell_start_[u + 1]; }
+  /// Point index at sorted position s.
+  int pointAt(int s) const { return sorted_index_[s]; }
+  /// Point index of every sorted position (size F).
+  const std::vector<int>& sortedIndex() const { return sorted_index_; }
+  /// x, y, z of sorted position s (the input coordinates, copied).
+  const double* xyz(int s) const { return &sorted_xyz_[3 * static_cast<std::size_t>(s)]; }
+  /** \brief The sorted-position ranges covering the 27 cells around cell u: at most 9 ranges
+   *  (one per (dx, dy) column: the three z-cells of a column are contiguous), ascending and
+   *  disjoint. Returns the number of ranges. */
+  int candidateRanges(int u, std::array<std::pair<int, int>, 9>& ranges) const;
+
+private:
+  struct Cell
+  {
+    std::int64_t cx, cy, cz;
+  };
+  int n_ = 0;
+  double radius_ = 0.0, r2_ = 0.0;
+  std::vector<int> sorted_index_;
+  std::vector<double> sorted_xyz_;
+  std::vector<Cell> cells_;     ///< one per occupied cell, in grid order
+  std::vector<int> cell_start_; ///< first sorted position of each cell, plus F at the end
+};
+
+/** \brief Per-thread scratch: the candidate neighbours of one cell (all points of the 27 cells
+ *  around it) as contiguous arrays, optionally in ascending point index.
+ *
+ * Why gather: every query point of the cell scans the same candidates, so copying them once into
+ * structure-of-arrays form lets the distance loop run over contiguous memory (vectorised), and
+ * sorting them once per cell by point index makes every row come out in ascending column order
+ * with no per-row sort (a per-row sort of ~400 entries costs more than the whole distance loop). */
+struct CellCandidates
+{
+  std::vector<int> index;    ///< point index of candidate k
+  std::vector<int> position; ///< sorted position of candidate k
+  std::vector<double> x, y, z;
+  std::vector<double> d2; ///< squared distances to the current query (see distances())
+  std::vector<std::uint64_t> keys; ///< sort scratch
+
+  int size() const { return static_cast<int>(index.size()); }
+
+  /** \brief Gather the candidates of cell u (ascending point index if `by_index`, else grid order). */
+  void gather(const RadiusGrid& grid, int u, bool by_index);
+
+  /** \brief d2[k] = |p_s - p_k|^2 for every candidate k, with the query at sorted position s.
+   *  The formula (dx = x_s - x_k, then dx dx + dy dy + dz dz) is symmetric in the two points bit
+   *  for bit, so operators built from it are exactly symmetric. */
+  void
+  distances(const RadiusGrid& grid, int s)
+  {
+    const double* q = grid.xyz(s);
+    const double qx = q[0], qy = q[1], qz = q[2];
+    const int m = size();
+    d2.resize(m);
+    const double* px = x.data();
+    const double* py = y.data();
+    const double* pz = z.data();
+    double* out = d2.data();
+    for (int k = 0; k < m; ++k) {
+      const double ex = qx - px[k];
+      const double ey = qy - py[k];
+      const double ez = qz - pz[k];
+      out[k] = ex * ex + ey * ey + ez * ez;
+    }
+  }
+
+  /** \brief Number of candidates within the radius of the query whose distances() were computed
+   *  last, the query itself included. */
+  int
+  countWithin(double r2) const
+  {
+    int count = 0;
+    const double* in = d2.data();
+    const int m = size();
+    for (int k = 0; k < m; ++k)
+      count += in[k] <= r2 ? 1 : 0;
+    return count;
+  }
+};
+
+/** \brief Run fn(candidates, u) for every occupied cell u, in parallel (dynamic schedule), with
+ *  the cell's candidates gathered. fn must only write data owned by the rows of cell u; it must
+ *  not throw. The work of every row is the same whatever the thread count. */
+template <typename Fn>
+void
+forEachCell(const RadiusGrid& grid, int threads, bool by_index, Fn&& fn)
+{
+  const int cells = grid.cellCount();
+#pragma omp parallel num_threads(threads)
+  {
+    CellCandidates candidates;
+#pragma omp for schedule(dynamic, 4)
+    for (int u = 0; u < cells; ++u) {
+      candidates.gather(grid, u, by_index);
+      fn(candidates, u);
+    }
+  }
+}
+
+} // namespace detail
+} // namespace pcl_pbmh
