@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# Bounded libFuzzer run of the PCD -> harmonics path (fuzz/fuzz_pcd_harmonics.cpp, issue 8).
+#
+# Usage: scripts/fuzz.sh [SECONDS]          fuzz for SECONDS (default 120), then stop
+#        scripts/fuzz.sh --replay FILE...   run the target once on each FILE (a crash artifact)
+#        scripts/fuzz.sh --make-corpus      regenerate the seed corpus fuzz/corpus/ from code
+#
+# Steps: install clang and its runtime (libFuzzer, sanitizers) if missing; build fuzz/ with clang
+# (-fsanitize=fuzzer,address,undefined) in PCL_PBMH_FUZZ_BUILD_DIR (default build-fuzz); replay
+# the seed corpus once (must pass); fuzz with the seeds plus the corpus grown by earlier runs in
+# the build directory. Exit 0 when nothing was found; otherwise libFuzzer's non-zero code, the
+# crashing input saved under <build>/artifacts/ (turn it into a regression test, see
+# fuzz/README.md).
+#
+# Environment: PCL_PBMH_FUZZ_BUILD_DIR, PCL_PBMH_JOBS (default nproc), PCL_PBMH_SKIP_DEPS=1,
+#              PCL_PBMH_FUZZ_ARGS (extra libFuzzer flags).
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+build_dir="${PCL_PBMH_FUZZ_BUILD_DIR:-build-fuzz}"
+jobs="${PCL_PBMH_JOBS:-$(nproc)}"
+
+# ---- dependencies: the project's, plus clang with libFuzzer and the sanitizer runtimes ----
+bash scripts/install_deps.sh
+fuzz_packages=(clang libclang-rt-14-dev)
+if [[ "${PCL_PBMH_SKIP_DEPS:-0}" != "1" ]]; then
+  missing=()
+  for p in "${fuzz_packages[@]}"; do
+    if [[ "$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)" != "install ok installed" ]]; then
+      missing+=("$p")
+    fi
+  done
+  if [[ ${#missing[@]} -gt 0 ]]; then
+    echo "[fuzz] installing: ${missing[*]}"
+    as_root=()
+    if [[ "$(id -u)" -ne 0 ]]; then as_root=(sudo); fi
+    "${as_root[@]}" env DEBIAN_FRONTEND=noninteractive apt-get update -q </dev/null
+    "${as_root[@]}" env DEBIAN_FRONTEND=noninteractive \
+      apt-get install -y -q --no-install-recommends "${missing[@]}" </dev/null
+  fi
+fi
+
+start=$(date +%s)
+cmake -S fuzz -B "${build_dir}" -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ >/dev/null
+cmake --build "${build_dir}" --parallel "${jobs}"
+built=$(date +%s)
+
+export ASAN_OPTIONS="${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+
+case "${1:-}" in
+  --make-corpus)
+    rm -f fuzz/corpus/*.pcd
+    "${build_dir}/fuzz_make_corpus" fuzz/corpus
+    exit 0
+    ;;
+  --replay)
+    shift
+    exec "${build_dir}/fuzz_pcd_harmonics_replay" "$@"
+    ;;
+esac
+seconds="${1:-120}"
+[[ "${seconds}" =~ ^[0-9]+$ ]] || { echo "[fuzz] error: SECONDS must be a whole number, got '${seconds}'" >&2; exit 2; }
+
+echo "[fuzz] replay the seed corpus"
+"${build_dir}/fuzz_pcd_harmonics_replay" fuzz/corpus 2>&1 | tail -n 1
+
+mkdir -p "${build_dir}/corpus" "${build_dir}/artifacts"
+echo "[fuzz] fuzz for ${seconds} s (build took $((built - start)) s)"
+# -timeout: one input may take at most 30 s (a hang is a finding); -rss_limit_mb: an input that
+# needs more memory is a finding too; -max_len: the target ignores larger inputs anyway.
+# shellcheck disable=SC2086
+"${build_dir}/fuzz_pcd_harmonics" -max_total_time="${seconds}" -timeout=30 -rss_limit_mb=2048 \
+  -max_len=65536 -print_final_stats=1 -artifact_prefix="${build_dir}/artifacts/" \
+  ${PCL_PBMH_FUZZ_ARGS:-} "${build_dir}/corpus" fuzz/corpus
+echo "[fuzz] no crash, hang or contract violation in ${seconds} s"
