@@ -35,6 +35,8 @@
 
 #include <Eigen/Dense>
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -58,6 +60,9 @@ struct Config
   std::string out_dir;        ///< CSV / PCD output folder (created); empty = write nothing
   bool write_pcd = true;      ///< Fig. 12: write the H^4 fields as PCD (for pcl_pbmh_render)
   unsigned int threads = 0;   ///< threads for every stage, 0 = all cores
+  /// Table 1: skip models with more points than this (0 = no limit), for machines too small for
+  /// the 611,222-point row.
+  std::size_t max_points = 0;
 };
 
 /** \brief One tested claim. */
@@ -119,6 +124,16 @@ processCpuSeconds()
   if (clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts) != 0)
     return std::nan("");
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+/// Peak resident set size of the process so far, in GiB (getrusage; sizes run in ascending order).
+inline double
+peakResidentGiB()
+{
+  rusage usage{};
+  if (getrusage(RUSAGE_SELF, &usage) != 0)
+    return std::nan("");
+  return static_cast<double>(usage.ru_maxrss) / (1024.0 * 1024.0); // ru_maxrss is in KiB on Linux
 }
 
 /// The 1-minute load average (/proc/loadavg), NaN if unavailable: timings on a shared machine are
@@ -262,6 +277,11 @@ runTable1(const Config& config, Report& report)
   for (const Row& row : rows) {
     if (!config.full && !row.reduced)
       continue;
+    if (config.max_points > 0 && static_cast<std::size_t>(row.points) > config.max_points) {
+      std::printf("  %-13s %-18s %8d | skipped (--max-points %zu)\n", row.model, row.ours, row.points,
+                  config.max_points);
+      continue;
+    }
     ShapeSample shape;
     if (std::string(row.model) == "Sphere")
       shape = makeSphere(row.points, Sampling::kFibonacci);
@@ -298,6 +318,7 @@ runTable1(const Config& config, Report& report)
     std::printf("  %-13s %-18s %8d | %8.2f %8.2f %8.2f %8.2f %8.2f %11lld | %8.0f %8.1f\n", row.model, row.ours,
                 static_cast<int>(cloud->size()), t_op, cpu_op, t_eigen, cpu_eigen, t_solver,
                 static_cast<long long>(op.stiffness.nonZeros()), row.paper_lbo, row.paper_eigen);
+    std::printf("  %-13s (peak resident memory so far %.2f GiB, load %.2f)\n", "", peakResidentGiB(), loadAverage());
     std::fflush(stdout);
     if (write)
       csv << row.model << ',' << row.ours << ',' << cloud->size() << ',' << t_op << ',' << t_eigen << ',' << t_solver

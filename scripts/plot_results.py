@@ -185,24 +185,32 @@ def markdown_tables(in_dir):
     t2 = os.path.join(in_dir, "table2.csv")
     if os.path.exists(t2):
         rows = read(t2)
-        print("\n| #Points | H | PB-MHB range | E_inf | λ (raw) | paper E_inf | paper λ | GL range | E_inf | λ | "
-              "paper E_inf | paper λ | KL range | E_inf | λ | paper E_inf | paper λ |")
-        print("|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---|---:|---:|---:|---:|")
         clouds = []
         for r in rows:
             if r["cloud"] not in clouds:
                 clouds.append(r["cloud"])
+
+        def row(cloud, op, h):
+            return next(x for x in rows if x["cloud"] == cloud and x["operator"] == op and x["H"] == h)
+
+        print("\n| #Points | H | range | E_inf | paper E_inf | λ reported (raw) | paper λ |")
+        print("|---|---|---|---:|---:|---:|---:|")
         for cloud in clouds:
             for h in ("H1", "H2", "H3"):
-                cells = ["%s" % cloud if h == "H1" else "", "H^%s" % h[1]]
-                for op in ("PB-MHB", "GL", "KL"):
-                    r = next(x for x in rows if x["cloud"] == cloud and x["operator"] == op and x["H"] == h)
-                    rng = "[%.3f, %.3f]" % (fnum(r["min"]), fnum(r["max"]))
-                    if op == "PB-MHB":
-                        lam = "%.5f (%.5f)" % (fnum(r["lambda"]), fnum(r["lambda_raw"]))
-                    else:
-                        lam = "%.4g" % fnum(r["lambda"])
-                    cells += [rng, "%.5f" % fnum(r["einf"]), lam, r["paper_einf"], r["paper_lambda"]]
+                r = row(cloud, "PB-MHB", h)
+                print("| %s | H^%s | [%.3f, %.3f] | %.5f | %s | %.5f (%.5f) | %s |" % (
+                    cloud if h == "H1" else "", h[1], fnum(r["min"]), fnum(r["max"]), fnum(r["einf"]),
+                    r["paper_einf"], fnum(r["lambda"]), fnum(r["lambda_raw"]), r["paper_lambda"]))
+        print("\n| #Points | H | GL range | E_inf | paper E_inf | λ | paper λ | KL range | E_inf | paper E_inf | λ | "
+              "paper λ |")
+        print("|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|")
+        for cloud in clouds:
+            for h in ("H1", "H2", "H3"):
+                cells = [cloud if h == "H1" else "", "H^%s" % h[1]]
+                for op in ("GL", "KL"):
+                    r = row(cloud, op, h)
+                    cells += ["[%.3f, %.3f]" % (fnum(r["min"]), fnum(r["max"])), "%.5f" % fnum(r["einf"]),
+                              r["paper_einf"], "%.4g" % fnum(r["lambda"]), r["paper_lambda"]]
                 print("| " + " | ".join(cells) + " |")
 
 
