@@ -331,9 +331,13 @@ runStages(const Options& o, long size, pcl_pbmh::Sampling sampling, RunRecord& r
   if (!wanted("operator"))
     return true;
   clock.begin("operator");
-  auto op = std::make_shared<pcl_pbmh::LaplaceOperator>(
-      pcl_pbmh::assembleHeatKernelOperator(points, normals, noise, areas, parameters, heat.coupling, threads));
+  // Initialised from the returned value (copy elision): Eigen 3.4's SparseMatrix has no move
+  // constructor or move assignment, so assigning the result to an existing operator (or moving it
+  // into a shared_ptr) would copy S and double the peak memory.
+  pcl_pbmh::LaplaceOperator op_value =
+      pcl_pbmh::assembleHeatKernelOperator(points, normals, noise, areas, parameters, heat.coupling, threads);
   clock.end();
+  pcl_pbmh::LaplaceOperator* op = &op_value;
   op->points = std::move(points);
   op->normals = std::move(normals);
   op->cloud_size = static_cast<int>(size);
@@ -371,6 +375,21 @@ runStages(const Options& o, long size, pcl_pbmh::Sampling sampling, RunRecord& r
   run.values["factor_nnz_per_row"] = num(static_cast<double>(stats.factor_nonzeros) / size, 4);
   run.values["solves"] = std::to_string(stats.operations);
   run.values["lanczos_runs"] = std::to_string(stats.lanczos_runs);
+  {
+    // FNV-1a over the bytes of the eigenvalues and eigenvectors: equal hashes = bitwise-equal bases
+    // (to compare runs, thread counts and BLAS libraries).
+    std::uint64_t hash = 1469598103934665603ull;
+    const auto mix = [&hash](const double* data, Eigen::Index count) {
+      const unsigned char* bytes = reinterpret_cast<const unsigned char*>(data);
+      for (std::size_t b = 0; b < sizeof(double) * static_cast<std::size_t>(count); ++b)
+        hash = (hash ^ bytes[b]) * 1099511628211ull;
+    };
+    mix(basis.eigenvalues.data(), basis.eigenvalues.size());
+    mix(basis.vectors.data(), basis.vectors.size());
+    char text[32];
+    std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(hash));
+    run.values["basis_hash"] = text;
+  }
   if (o.bases >= 16) {
     double raw = 0, corrected = 0, extrapolated = 0;
     for (int l = 1; l <= 3; ++l) {
@@ -541,7 +560,7 @@ const std::vector<std::string> kValueKeys = {"nnz_per_row",    "t_over_h2",     
                                              "iterations_s",   "extrapolation_s",  "factor_nnz_per_row",
                                              "solves",         "lanczos_runs",     "err_raw_l123",
                                              "err_corrected_l123", "err_extrapolated_l123", "area_error",
-                                             "xyz_reconstruction_rms", "operator_mib", "valid_cells"};
+                                             "xyz_reconstruction_rms", "operator_mib", "valid_cells", "basis_hash"};
 
 void
 printUsage()

@@ -14,6 +14,8 @@ packages=(
   libeigen3-dev      # Eigen 3.4 (Eigen3::Eigen)
   libspectra-dev     # Spectra 1.0 eigen solvers (Spectra::Spectra)
   libsuitesparse-dev # CHOLMOD sparse Cholesky for the shift-invert eigen solver
+  libopenblas0-pthread # optimised BLAS under CHOLMOD (becomes libblas.so.3 via update-alternatives):
+                       # supernodal factorisation 6x faster than the reference BLAS, docs/BENCHMARKS.md
   liblz4-dev         # LZ4, needed by FLANN's headers (see CMakeLists.txt; comes with libpcl-dev)
   libboost-dev       # Boost headers, find_package(Boost) as PCL needs it
   libgtest-dev       # GoogleTest for the test suite

@@ -302,7 +302,10 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
     result.shift = sigma;
 
     auto start = Clock::now();
-    SparseMatrix K = stiffness;
+    // Only the lower triangle: both factorisations read nothing else (CHOLMOD with stype -1,
+    // SimplicialLDLT<Lower>), and a full copy of S would add 12 bytes per nonzero of S to the peak
+    // (about 2 GB for a million quasi-uniform points), for half of it that is never read.
+    SparseMatrix K = stiffness.triangularView<Eigen::Lower>();
     K.diagonal() -= sigma * mass;
     std::unique_ptr<ShiftedFactor> factor;
     if (options.factorization == Factorization::kCholmodSupernodal)

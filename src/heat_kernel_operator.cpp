@@ -4,6 +4,7 @@
 #include <pcl_pbmh/heat_kernel_operator.h>
 #include <pcl_pbmh/radius_graph.h>
 
+#include "heat_kernel_pairs.h"
 #include "radius_rows.h"
 
 #include <pcl/kdtree/kdtree_flann.h>
@@ -13,12 +14,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include <omp.h>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 namespace pcl_pbmh {
 namespace {
@@ -267,6 +273,162 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   parameters.normal_consistent = options.coupling == SheetCoupling::kNormalConsistent;
 }
 
+namespace {
+
+/// Ask Linux for transparent huge pages on a freshly allocated, not yet touched array. Why: the
+/// fill pass writes every page of S once; with 4 KiB pages the first-touch page faults were
+/// measured at ~20 % of the assembly (0.35 s of kernel time for 184 MB at 100k points). A hint
+/// only: without THP (or on other systems) nothing changes.
+void
+adviseHugePages(void* data, std::size_t bytes)
+{
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  const std::uintptr_t huge = std::uintptr_t(1) << 21;
+  const std::uintptr_t begin = (reinterpret_cast<std::uintptr_t>(data) + huge - 1) & ~(huge - 1);
+  const std::uintptr_t end = (reinterpret_cast<std::uintptr_t>(data) + bytes) & ~(huge - 1);
+  if (end > begin)
+    madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+#else
+  (void)data;
+  (void)bytes;
+#endif
+}
+
+/// The pairs of the heat-kernel operator, visited without storing them: grid queries (see
+/// radius_rows.h) plus the pair rule and the weight, shared by the assembly and by
+/// detail::heatKernelQuadraticForms so that both see exactly the same pairs and weights.
+class HeatKernelPairs
+{
+public:
+  HeatKernelPairs(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals, const Eigen::VectorXd& sheet_noise,
+                  const Eigen::VectorXd& areas, const OperatorParameters& parameters, SheetCoupling coupling)
+    : sheet_(coupling == SheetCoupling::kNormalConsistent)
+    , coupled_{points, normals, sheet_noise, sheet_}
+    , has_noise_(sheet_ && sheet_noise.size() > 0)
+    , grid_(validated(points, normals, sheet_noise, areas, parameters, sheet_), parameters.delta)
+  {
+    const double t = parameters.t;
+    scale_ = parameters.cutoff_correction / (4.0 * M_PI * t * t);
+    inv4t_ = 1.0 / (4.0 * t);
+    const int F = grid_.finiteCount();
+    // What each pair reads, in grid order (contiguous per cell, unlike the point order).
+    g_area_.resize(F);
+    g_normal_.resize(sheet_ ? 3 * static_cast<std::size_t>(F) : 0);
+    g_noise_.resize(has_noise_ ? F : 0);
+    double normal_l1 = 1.0;
+    for (int s = 0; s < F; ++s) {
+      const int i = grid_.pointAt(s);
+      g_area_[s] = areas(i);
+      if (sheet_) {
+        for (int k = 0; k < 3; ++k)
+          g_normal_[3 * static_cast<std::size_t>(s) + k] = normals(k, i);
+        const double l1 = std::abs(normals(0, i)) + std::abs(normals(1, i)) + std::abs(normals(2, i));
+        if (l1 > normal_l1) // NaN never gets here (and takes the exact path below)
+          normal_l1 = l1;
+      }
+      if (has_noise_)
+        g_noise_[s] = sheet_noise(i);
+    }
+    // The sheet rule is decided exactly as SheetTest does, but most pairs are accepted by a cheaper
+    // sufficient condition: since sqrt(d2) sin(theta/2) >= 0, offset <= sqrt(d2) slack + allowance
+    // implies SheetTest's inequality. The offset computed here may differ from SheetTest's by the
+    // rounding of two 3-term dot products (< 4 eps |n|_1 |d| each); the margin covers twice that,
+    // so the shortcut never accepts a pair SheetTest rejects. Pairs it does not accept are decided
+    // by SheetTest itself. On smooth clouds nearly every pair takes the shortcut (no normal-turning
+    // terms: one sqrt, no cross product, no random access to the point-ordered arrays).
+    margin_ = 8.0 * std::numeric_limits<double>::epsilon() * normal_l1;
+  }
+
+  const detail::RadiusGrid& grid() const { return grid_; }
+  double squaredRadius() const { return grid_.squaredRadius(); }
+  double area(int s) const { return g_area_[s]; }
+
+  /// Per-thread copies of the candidates' attributes.
+  struct Attributes
+  {
+    std::vector<double> area, nx, ny, nz, noise;
+  };
+
+  void
+  gather(const detail::CellCandidates& c, Attributes& a) const
+  {
+    const int m = c.size();
+    a.area.resize(m);
+    if (sheet_) {
+      a.nx.resize(m);
+      a.ny.resize(m);
+      a.nz.resize(m);
+    }
+    if (has_noise_)
+      a.noise.resize(m);
+    for (int k = 0; k < m; ++k) {
+      const std::size_t s = static_cast<std::size_t>(c.position[k]);
+      a.area[k] = g_area_[s];
+      if (sheet_) {
+        a.nx[k] = g_normal_[3 * s];
+        a.ny[k] = g_normal_[3 * s + 1];
+        a.nz[k] = g_normal_[3 * s + 2];
+      }
+      if (has_noise_)
+        a.noise[k] = g_noise_[s];
+    }
+  }
+
+  /// Whether the query at sorted position si (point i) and candidate k (within delta, not the
+  /// query itself, distances() computed for si) are coupled: exactly SheetTest's decision.
+  bool
+  coupled(const detail::CellCandidates& c, const Attributes& a, int si, int i, int k) const
+  {
+    if (!sheet_)
+      return true;
+    const double d2 = c.d2[k];
+    const double* q = grid_.xyz(si);
+    const double* ni = &g_normal_[3 * static_cast<std::size_t>(si)];
+    const double dx = c.x[k] - q[0], dy = c.y[k] - q[1], dz = c.z[k] - q[2];
+    const double oi = std::abs(ni[0] * dx + ni[1] * dy + ni[2] * dz);
+    const double oj = std::abs(a.nx[k] * dx + a.ny[k] * dy + a.nz[k] * dz);
+    const double root = std::sqrt(d2);
+    const double allowance = has_noise_ ? 3.0 * std::max(g_noise_[si], a.noise[k]) : 0.0;
+    if (std::max(oi, oj) + margin_ * root <= root * coupled_.slack + allowance)
+      return true;
+    return coupled_(i, c.index[k], d2);
+  }
+
+  /// w_ij = -S_ij for a coupled pair; A_i A_j is commutative in IEEE arithmetic, so S_ij and S_ji
+  /// are bitwise equal.
+  double
+  weight(double area_i, double area_j, double d2) const
+  {
+    return (area_i * area_j) * (scale_ * std::exp(-d2 * inv4t_));
+  }
+
+private:
+  static const Eigen::Matrix3Xd&
+  validated(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals, const Eigen::VectorXd& sheet_noise,
+            const Eigen::VectorXd& areas, const OperatorParameters& parameters, bool sheet)
+  {
+    const Eigen::Index N = points.cols();
+    if (areas.size() != N || (sheet && normals.cols() != N))
+      throw std::invalid_argument("assembleHeatKernelOperator: sizes of points, normals and areas differ");
+    if (sheet && sheet_noise.size() != 0 && sheet_noise.size() != N)
+      throw std::invalid_argument(
+          "assembleHeatKernelOperator: sheet_noise must be empty or have one value per point");
+    if (!(parameters.t > 0.0) || !(parameters.delta > 0.0) || !std::isfinite(parameters.t) ||
+        !std::isfinite(parameters.delta))
+      throw std::invalid_argument("assembleHeatKernelOperator: t and delta must be positive and finite");
+    return points;
+  }
+
+  bool sheet_;
+  SheetTest coupled_;
+  bool has_noise_;
+  detail::RadiusGrid grid_;
+  double scale_ = 0.0, inv4t_ = 0.0, margin_ = 0.0;
+  std::vector<double> g_area_, g_normal_, g_noise_;
+};
+
+} // namespace
+
 LaplaceOperator
 assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
                            const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
@@ -274,114 +436,30 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
                            SheetCoupling coupling, unsigned int num_threads)
 {
   const Eigen::Index N = points.cols();
-  const bool sheet = coupling == SheetCoupling::kNormalConsistent;
-  if (areas.size() != N || (sheet && normals.cols() != N))
-    throw std::invalid_argument("assembleHeatKernelOperator: sizes of points, normals and areas differ");
-  if (sheet && sheet_noise.size() != 0 && sheet_noise.size() != N)
-    throw std::invalid_argument("assembleHeatKernelOperator: sheet_noise must be empty or have one value per point");
-  if (!(parameters.t > 0.0) || !(parameters.delta > 0.0) || !std::isfinite(parameters.t) ||
-      !std::isfinite(parameters.delta))
-    throw std::invalid_argument("assembleHeatKernelOperator: t and delta must be positive and finite");
-  const unsigned int threads = resolveThreads(num_threads);
-
   // Memory: S is written straight into its compressed arrays (one count pass, one fill pass over
   // the same grid queries), without storing the radius graph first. The graph (int + double per
   // edge) would double the peak: ~24 instead of ~12 bytes per nonzero, i.e. ~10 GB instead of
   // ~5 GB for a million uniformly random points (435 nonzeros per row).
-  const detail::RadiusGrid grid(points, parameters.delta);
-  const double r2 = grid.squaredRadius();
+  const HeatKernelPairs pairs(points, normals, sheet_noise, areas, parameters, coupling); // validates
+  const int threads = static_cast<int>(resolveThreads(num_threads));
+  const detail::RadiusGrid& grid = pairs.grid();
+  const double r2 = pairs.squaredRadius();
   const int F = grid.finiteCount();
-
-  const double t = parameters.t;
-  const double scale = parameters.cutoff_correction / (4.0 * M_PI * t * t);
-  const double inv4t = 1.0 / (4.0 * t);
-  const SheetTest coupled{points, normals, sheet_noise, sheet};
-  const bool has_noise = sheet && sheet_noise.size() > 0;
-
-  // What each pair reads, in grid order (contiguous per cell, unlike the point order).
-  std::vector<double> g_area(F), g_normal(sheet ? 3 * static_cast<std::size_t>(F) : 0),
-      g_noise(has_noise ? F : 0);
-  double normal_l1 = 1.0;
-  for (int s = 0; s < F; ++s) {
-    const int i = grid.pointAt(s);
-    g_area[s] = areas(i);
-    if (sheet) {
-      for (int k = 0; k < 3; ++k)
-        g_normal[3 * static_cast<std::size_t>(s) + k] = normals(k, i);
-      const double l1 = std::abs(normals(0, i)) + std::abs(normals(1, i)) + std::abs(normals(2, i));
-      if (l1 > normal_l1) // NaN never gets here (and takes the exact path below)
-        normal_l1 = l1;
-    }
-    if (has_noise)
-      g_noise[s] = sheet_noise(i);
-  }
-  // The sheet rule is decided exactly as SheetTest does, but most pairs are accepted by a cheaper
-  // sufficient condition: since sqrt(d2) sin(theta/2) >= 0, offset <= sqrt(d2) slack + allowance
-  // implies SheetTest's inequality. The offset computed here may differ from SheetTest's by the
-  // rounding of two 3-term dot products (< 4 eps |n|_1 |d| each); the margin covers twice that, so
-  // the shortcut never accepts a pair SheetTest rejects. Pairs it does not accept are decided by
-  // SheetTest itself. On smooth clouds nearly every pair takes the shortcut (no normal-turning
-  // terms: one sqrt, no cross product, no random access to the point-ordered arrays).
-  const double slack = coupled.slack;
-  const double margin = 8.0 * std::numeric_limits<double>::epsilon() * normal_l1;
-
-  struct Attributes
-  {
-    std::vector<double> area, nx, ny, nz, noise;
-  };
-  const auto gather_attributes = [&](const detail::CellCandidates& c, Attributes& a) {
-    const int m = c.size();
-    a.area.resize(m);
-    if (sheet) {
-      a.nx.resize(m);
-      a.ny.resize(m);
-      a.nz.resize(m);
-    }
-    if (has_noise)
-      a.noise.resize(m);
-    for (int k = 0; k < m; ++k) {
-      const std::size_t s = static_cast<std::size_t>(c.position[k]);
-      a.area[k] = g_area[s];
-      if (sheet) {
-        a.nx[k] = g_normal[3 * s];
-        a.ny[k] = g_normal[3 * s + 1];
-        a.nz[k] = g_normal[3 * s + 2];
-      }
-      if (has_noise)
-        a.noise[k] = g_noise[s];
-    }
-  };
-  // Whether the query at sorted position si (point i) and candidate k (within delta) are coupled.
-  const auto is_coupled = [&](const detail::CellCandidates& c, const Attributes& a, int si, int i, int k) {
-    if (!sheet)
-      return true;
-    const double d2 = c.d2[k];
-    const double* q = grid.xyz(si);
-    const double* ni = &g_normal[3 * static_cast<std::size_t>(si)];
-    const double dx = c.x[k] - q[0], dy = c.y[k] - q[1], dz = c.z[k] - q[2];
-    const double oi = std::abs(ni[0] * dx + ni[1] * dy + ni[2] * dz);
-    const double oj = std::abs(a.nx[k] * dx + a.ny[k] * dy + a.nz[k] * dz);
-    const double root = std::sqrt(d2);
-    const double allowance = has_noise ? 3.0 * std::max(g_noise[si], a.noise[k]) : 0.0;
-    if (std::max(oi, oj) + margin * root <= root * slack + allowance)
-      return true;
-    return coupled(i, c.index[k], d2);
-  };
 
   // Column i of S (== row i, S is symmetric): the coupled neighbours plus the diagonal. Points not
   // in the grid (non-finite) keep only their (zero) diagonal.
   std::vector<Eigen::Index> column_size(N + 1, 1);
   column_size[0] = 0;
-  detail::forEachCell(grid, static_cast<int>(threads), false, [&](detail::CellCandidates& c, int u) {
-    thread_local Attributes a;
-    gather_attributes(c, a);
+  detail::forEachCell(grid, threads, false, [&](detail::CellCandidates& c, int u) {
+    thread_local HeatKernelPairs::Attributes a;
+    pairs.gather(c, a);
     const int m = c.size();
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       const int i = grid.pointAt(si);
       c.distances(grid, si);
       Eigen::Index count = 1;
       for (int k = 0; k < m; ++k)
-        if (c.d2[k] <= r2 && c.position[k] != si && is_coupled(c, a, si, i, k))
+        if (c.d2[k] <= r2 && c.position[k] != si && pairs.coupled(c, a, si, i, k))
           ++count;
       column_size[i + 1] = count;
     }
@@ -399,6 +477,8 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   int* outer = op.stiffness.outerIndexPtr();
   int* inner = op.stiffness.innerIndexPtr();
   double* values = op.stiffness.valuePtr();
+  adviseHugePages(inner, sizeof(int) * static_cast<std::size_t>(column_size[N]));
+  adviseHugePages(values, sizeof(double) * static_cast<std::size_t>(column_size[N]));
   for (Eigen::Index i = 0; i <= N; ++i)
     outer[i] = static_cast<int>(column_size[i]);
   // Rows of non-finite points: a zero diagonal only.
@@ -414,26 +494,25 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
 
   // Candidates come in ascending point index, so each row is written in order, with the diagonal
   // in its sorted place and the row sum accumulated in ascending column order.
-  detail::forEachCell(grid, static_cast<int>(threads), true, [&](detail::CellCandidates& c, int u) {
-    thread_local Attributes a;
-    gather_attributes(c, a);
+  detail::forEachCell(grid, threads, true, [&](detail::CellCandidates& c, int u) {
+    thread_local HeatKernelPairs::Attributes a;
+    pairs.gather(c, a);
     const int m = c.size();
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       const int i = grid.pointAt(si);
-      const double area_i = g_area[si];
+      const double area_i = pairs.area(si);
       c.distances(grid, si);
       Eigen::Index out = column_size[i];
       Eigen::Index diagonal = -1;
       double sum = 0.0;
       for (int k = 0; k < m; ++k) {
         const double d2 = c.d2[k];
-        if (!(d2 <= r2) || c.position[k] == si || !is_coupled(c, a, si, i, k))
+        if (!(d2 <= r2) || c.position[k] == si || !pairs.coupled(c, a, si, i, k))
           continue;
         const int j = c.index[k];
         if (diagonal < 0 && j > i)
           diagonal = out++;
-        // A_i A_j is commutative in IEEE arithmetic, so S_ij and S_ji are bitwise equal.
-        const double w = (area_i * a.area[k]) * (scale * std::exp(-d2 * inv4t));
+        const double w = pairs.weight(area_i, a.area[k], d2);
         inner[out] = j;
         values[out] = -w;
         sum += w;
@@ -452,5 +531,62 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   op.symmetric = true;
   return op;
 }
+
+namespace detail {
+
+Eigen::VectorXd
+heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
+                         const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
+                         const OperatorParameters& parameters, SheetCoupling coupling, const Eigen::MatrixXd& H,
+                         unsigned int num_threads)
+{
+  const HeatKernelPairs pairs(points, normals, sheet_noise, areas, parameters, coupling); // validates
+  if (H.rows() != points.cols())
+    throw std::invalid_argument("heatKernelQuadraticForms: H must have one row per point");
+  const int threads = static_cast<int>(resolveThreads(num_threads));
+  const detail::RadiusGrid& grid = pairs.grid();
+  const double r2 = pairs.squaredRadius();
+  const Eigen::Index n = H.cols();
+  const int cells = grid.cellCount();
+  // Rows of H in grid order, contiguous (n values per point): each cell reads the rows of its
+  // candidates, which are then reused from cache by every query of the cell.
+  Eigen::MatrixXd rows(n, grid.finiteCount());
+  for (int s = 0; s < grid.finiteCount(); ++s)
+    rows.col(s) = H.row(grid.pointAt(s)).transpose();
+  // h^T S h = sum over unordered coupled pairs of w_ij (h_i - h_j)^2 (S 1 = 0): a sum of positive
+  // terms, so no cancellation between the diagonal and the off-diagonal part. Each pair is counted
+  // once (j > i). Partial sums per cell, added in cell order: the result does not depend on the
+  // thread count or the schedule.
+  Eigen::MatrixXd partial = Eigen::MatrixXd::Zero(n, cells);
+  detail::forEachCell(grid, threads, false, [&](detail::CellCandidates& c, int u) {
+    thread_local HeatKernelPairs::Attributes a;
+    pairs.gather(c, a);
+    const int m = c.size();
+    double* acc = partial.col(u).data();
+    for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
+      const int i = grid.pointAt(si);
+      const double area_i = pairs.area(si);
+      const double* hi = rows.col(si).data();
+      c.distances(grid, si);
+      for (int k = 0; k < m; ++k) {
+        const double d2 = c.d2[k];
+        if (!(d2 <= r2) || c.index[k] <= i || !pairs.coupled(c, a, si, i, k))
+          continue;
+        const double w = pairs.weight(area_i, a.area[k], d2);
+        const double* hj = rows.col(c.position[k]).data();
+        for (Eigen::Index v = 0; v < n; ++v) {
+          const double e = hi[v] - hj[v];
+          acc[v] += w * (e * e);
+        }
+      }
+    }
+  });
+  Eigen::VectorXd forms = Eigen::VectorXd::Zero(n);
+  for (int u = 0; u < cells; ++u)
+    forms += partial.col(u);
+  return forms;
+}
+
+} // namespace detail
 
 } // namespace pcl_pbmh

@@ -4,6 +4,8 @@
 #include <pcl_pbmh/heat_kernel_operator.h>
 #include <pcl_pbmh/manifold_harmonics.h>
 
+#include "heat_kernel_pairs.h"
+
 #include <pcl/console/print.h>
 
 #include <cmath>
@@ -22,8 +24,10 @@ extrapolateEigenvalues(const LaplaceOperator& op, const HarmonicBasis& basis, co
 {
   if (op.parameters.type != OperatorType::kPbmhb || op.points.cols() != op.size() || !(op.parameters.t > 0.0))
     return false;
-  // The 2t operator has about 2x the nonzeros (delta grows by sqrt 2); skip it if that would not fit.
-  const double bytes = 2.0 * 2.0 * 12.0 * static_cast<double>(op.stiffness.nonZeros());
+  // The Rayleigh quotients h^T S_2t h are streamed pair by pair (detail::heatKernelQuadraticForms):
+  // S_2t (about twice the nonzeros of S, delta grows by sqrt 2) is never stored. What is held is a
+  // copy of H in grid order; skip it if that would not fit.
+  const double bytes = 8.0 * static_cast<double>(basis.vectors.size());
   if (solver.memory_limit_bytes > 0 && bytes > static_cast<double>(solver.memory_limit_bytes))
     return false;
   OperatorParameters wide = op.parameters;
@@ -31,13 +35,11 @@ extrapolateEigenvalues(const LaplaceOperator& op, const HarmonicBasis& basis, co
   wide.delta = std::sqrt(2.0) * op.parameters.delta; // same cutoff in units of sqrt(t): same correction
   const SheetCoupling coupling =
       op.parameters.normal_consistent ? SheetCoupling::kNormalConsistent : SheetCoupling::kEuclideanBall;
-  const LaplaceOperator op2 = assembleHeatKernelOperator(op.points, op.normals, op.sheet_noise, op.mass, wide, coupling);
+  const Eigen::VectorXd rayleigh = detail::heatKernelQuadraticForms(op.points, op.normals, op.sheet_noise, op.mass,
+                                                                    wide, coupling, basis.vectors); // h^T M h = 1
   extrapolated.resize(basis.size());
-  for (Eigen::Index i = 0; i < basis.size(); ++i) {
-    const Eigen::VectorXd h = basis.vectors.col(i);
-    const double rayleigh = h.dot(op2.stiffness * h); // h^T M h = 1
-    extrapolated(i) = std::max(0.0, 2.0 * basis.eigenvalues(i) - rayleigh);
-  }
+  for (Eigen::Index i = 0; i < basis.size(); ++i)
+    extrapolated(i) = std::max(0.0, 2.0 * basis.eigenvalues(i) - rayleigh(i));
   // Exact zero eigenvalues (constants per component) stay exactly zero.
   for (Eigen::Index i = 0; i < std::min<Eigen::Index>(basis.component_count, basis.size()); ++i)
     extrapolated(i) = basis.eigenvalues(i) == 0.0 ? 0.0 : extrapolated(i);
