@@ -11,10 +11,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <fstream>
+#include <limits>
 #include <memory>
 #include <numeric>
 #include <sstream>
 #include <vector>
+
+#include <unistd.h>
 
 namespace pcl_pbmh {
 namespace {
@@ -228,17 +232,50 @@ countConnectedComponents(const Eigen::SparseMatrix<double>& stiffness)
 }
 
 std::size_t
+defaultMemoryLimitBytes()
+{
+  static const std::size_t limit = [] {
+    const long pages = ::sysconf(_SC_PHYS_PAGES);
+    const long page_size = ::sysconf(_SC_PAGE_SIZE);
+    double total = (pages > 0 && page_size > 0) ? static_cast<double>(pages) * static_cast<double>(page_size) : 0.0;
+    // sysconf reports the machine; a container may be allowed less. "max" (v2) does not parse:
+    // no cgroup limit. v1 reports "no limit" as a huge number, which the min ignores.
+    for (const char* file : {"/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"}) {
+      std::ifstream in(file);
+      double value = 0.0;
+      if (in >> value && value > 0.0 && (total == 0.0 || value < total))
+        total = value;
+    }
+    // 3/4: the estimate covers the solve only, not the cloud, the operator, or other processes.
+    return static_cast<std::size_t>(0.75 * total);
+  }();
+  return limit;
+}
+
+std::size_t
 estimateEigenSolverBytes(Eigen::Index rows, Eigen::Index nonzeros, int n, const EigenSolverOptions& options)
 {
   const double N = static_cast<double>(rows);
-  if (rows <= options.dense_limit)
-    return static_cast<std::size_t>(8.0 * N * N * 3.0);
-  const int band = std::min(n, options.band_size);
-  const double ncv = std::min<double>(N, 2.0 * band + 20.0);
-  // Krylov basis + result + M-weighted copy of the locked vectors + shifted matrix + factor
-  // (fill-in of a 2-manifold stencil, conservatively 12x the stored lower triangle).
-  const double bytes = 8.0 * N * (ncv + 2.0 * n + 8.0) + 12.0 * nonzeros + 12.0 * 0.5 * 12.0 * nonzeros;
-  return static_cast<std::size_t>(bytes);
+  const double bases = static_cast<double>(std::max(n, 0));
+  double bytes = 0.0;
+  // The same test as solveSmallestEigenpairs() uses to pick the dense path.
+  if (rows <= options.dense_limit || 2.0 * bases + 20.0 > N) {
+    // Dense copy of S with its symmetrised temporary, then that copy with the dense solver's
+    // eigenvector matrix (3 N^2 at the peak), plus the N x n basis.
+    bytes = 8.0 * (3.0 * N * N + N * bases);
+  }
+  else {
+    const double band = std::min<double>(bases, options.band_size);
+    const double nev = band + 6.0;
+    const double ncv = std::min<double>(N, 2.0 * nev + 20.0);
+    // Last band: Krylov basis (ncv) and Ritz vectors (nev) beside the locked vectors, their
+    // M-weighted copy in the deflated operator and the grown copy (3 n); the final N x n result
+    // replaces those. Plus the shifted matrix and the factor (fill-in of a 2-manifold stencil,
+    // conservatively 12x the stored lower triangle), 12 bytes per stored entry.
+    bytes = 8.0 * N * (ncv + nev + 3.0 * bases + 8.0) + 12.0 * nonzeros + 12.0 * 0.5 * 12.0 * nonzeros;
+  }
+  const double most = static_cast<double>(std::numeric_limits<std::size_t>::max());
+  return bytes >= most ? std::numeric_limits<std::size_t>::max() : static_cast<std::size_t>(bytes);
 }
 
 bool

@@ -17,6 +17,15 @@ enum class Factorization {
   kEigenSimplicial,   ///< Eigen's SimplicialLDLT (no external dependency, slower fill-in handling)
 };
 
+/** \brief Default of EigenSolverOptions::memory_limit_bytes: 3/4 of the memory this process can
+ *  get, i.e. of the physical memory (sysconf) or of the memory cgroup's limit if that is lower
+ *  (containers; cgroup v2 memory.max, else v1 memory.limit_in_bytes). Computed once per process.
+ *  0 (no limit) if neither can be read. Why a default at all: Linux overcommits, so a solve that
+ *  cannot fit is not refused by malloc but killed by the OOM killer (SIGKILL, no message) once it
+ *  touches the pages; refusing up front gives a message with the estimate instead. */
+std::size_t
+defaultMemoryLimitBytes();
+
 /** \brief Options of the eigen solver. */
 struct EigenSolverOptions
 {
@@ -29,8 +38,9 @@ struct EigenSolverOptions
   int band_size = 200;
   /// Problems with at most this many rows are solved densely (exact, and handles n close to N).
   int dense_limit = 1500;
-  /// Refuse to run when the estimated peak memory exceeds this many bytes (0 = no limit).
-  std::size_t memory_limit_bytes = 0;
+  /// Refuse to run (error message with the estimate) when estimateEigenSolverBytes() exceeds this
+  /// many bytes. Default defaultMemoryLimitBytes(); 0 = no limit.
+  std::size_t memory_limit_bytes = defaultMemoryLimitBytes();
   /// Optional progress callback (fraction in [0,1], stage name); may be empty.
   void (*progress)(double fraction, const char* stage, void* user) = nullptr;
   void* progress_user = nullptr;
@@ -71,7 +81,11 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
                         const EigenSolverOptions& options, EigenSolverResult& result, std::string& error);
 
 /** \brief Estimated peak bytes of solveSmallestEigenpairs() for N rows, nnz stored entries of S
- *  and n eigenpairs (Krylov basis, result, and a fill-in estimate of the factor). */
+ *  and n eigenpairs, including the N x n result (the dense basis). Dense path (N <= dense_limit,
+ *  or 2 n + 20 > N): 8 (3 N^2 + N n). Shift-invert path: 8 N (ncv + nev + 3 n + 8) for the Krylov
+ *  basis, Ritz vectors, locked vectors with their copies and the result, plus 12 bytes per entry
+ *  of the shifted matrix and of a factor with 6x the fill-in of S (12x its lower triangle).
+ *  Measured peak RSS increments stay below it (docs/RELIABILITY.md). */
 std::size_t
 estimateEigenSolverBytes(Eigen::Index rows, Eigen::Index nonzeros, int n, const EigenSolverOptions& options);
 

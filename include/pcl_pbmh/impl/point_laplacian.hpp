@@ -104,6 +104,9 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
       if (!(std::isfinite(areas(r)) && areas(r) > 0.0)) {
         std::ostringstream s;
         s << "point " << i << " has no positive cell area (" << areas(r) << ")";
+        // Isolated with zero area: no other position in the cloud, hence no length scale at all.
+        if ((*used_areas_)[i].status == static_cast<int>(CellStatus::kIsolated))
+          s << ": it has no neighbour apart from its own duplicates (fewer than 2 distinct points?)";
         return fail(s.str());
       }
       const double radius = (*used_areas_)[i].sampling_radius;
