@@ -3,7 +3,7 @@
  * writes CSV files for scripts/plot_results.py, and with --check fails on any failed claim.
  *
  *   bench_reproduce_paper [--reduced | --full] [--check] [--out DIR] [--sections a,b,...]
- *                         [--no-pcd] [--no-files] [--threads T] [--max-points N]
+ *                         [--no-pcd] [--no-files] [--threads T] [--max-points N] [--min-points N]
  *
  * --reduced (default): CI sizes (minutes on 2 cores). --full: the paper's sizes (Table 1 up to
  * 611,222 points, the 300 x 301 cylinder, spheres up to 64,000 points): tens of minutes to hours.
@@ -28,7 +28,7 @@ void
 printHelp(const char* program)
 {
   std::printf("Usage: %s [--reduced | --full] [--check] [--out DIR] [--sections LIST] [--no-pcd] [--threads T]\n"
-              "       [--max-points N] [--no-files]\n"
+              "       [--max-points N] [--min-points N] [--no-files]\n"
               "  --reduced        CI sizes (default)\n"
               "  --full           the paper's sizes (slow: up to 611,222 points)\n"
               "  --check          exit 1 if any accuracy claim fails\n"
@@ -37,7 +37,8 @@ printHelp(const char* program)
               "  --sections LIST  comma-separated subset of: table1,table2,fig3,fig5,fig13,convergence\n"
               "  --no-pcd         do not write the Fig. 12 H^4 PCD files\n"
               "  --threads T      threads for every stage (0 = all cores, default)\n"
-              "  --max-points N   Table 1: skip models larger than N points (0 = no limit, default)\n",
+              "  --max-points N   Table 1: skip models larger than N points (0 = no limit, default)\n"
+              "  --min-points N   Table 1: skip models smaller than N points (default 0)\n",
               program);
 }
 
@@ -86,15 +87,15 @@ main(int argc, char** argv)
       }
       config.threads = static_cast<unsigned int>(t);
     }
-    else if (arg == "--max-points") {
-      const std::string v = value("--max-points");
+    else if (arg == "--max-points" || arg == "--min-points") {
+      const std::string v = value(arg.c_str());
       char* end = nullptr;
       const long long n = std::strtoll(v.c_str(), &end, 10);
       if (end == v.c_str() || *end != '\0' || n < 0) {
-        std::fprintf(stderr, "Error: --max-points needs a non-negative integer, got '%s'\n", v.c_str());
+        std::fprintf(stderr, "Error: %s needs a non-negative integer, got '%s'\n", arg.c_str(), v.c_str());
         return 2;
       }
-      config.max_points = static_cast<std::size_t>(n);
+      (arg == "--max-points" ? config.max_points : config.min_points) = static_cast<std::size_t>(n);
     }
     else if (arg == "--sections") {
       sections.clear();

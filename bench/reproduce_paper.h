@@ -63,6 +63,8 @@ struct Config
   /// Table 1: skip models with more points than this (0 = no limit), for machines too small for
   /// the 611,222-point row.
   std::size_t max_points = 0;
+  /// Table 1: skip models with fewer points than this (to run the large rows on their own).
+  std::size_t min_points = 0;
 };
 
 /** \brief One tested claim. */
@@ -277,6 +279,11 @@ runTable1(const Config& config, Report& report)
   for (const Row& row : rows) {
     if (!config.full && !row.reduced)
       continue;
+    if (static_cast<std::size_t>(row.points) < config.min_points) {
+      std::printf("  %-13s %-18s %8d | skipped (--min-points %zu)\n", row.model, row.ours, row.points,
+                  config.min_points);
+      continue;
+    }
     if (config.max_points > 0 && static_cast<std::size_t>(row.points) > config.max_points) {
       std::printf("  %-13s %-18s %8d | skipped (--max-points %zu)\n", row.model, row.ours, row.points,
                   config.max_points);

@@ -140,8 +140,11 @@ def plot_convergence(rows, out_dir):
             ax.loglog(n, y, ls=ls, marker=marker, ms=4, color=colors[b % len(colors)],
                       label="l = %d (%d)  %s" % (band, band * (band + 1), name))
     n_all = sorted({int(r["n"]) for r in rows})
-    ref = fnum(next(r["extrapolated"] for r in rows if int(r["band"]) == bands[-1] and int(r["n"]) == n_all[0]))
-    ax.loglog(n_all, [ref * n_all[0] / x for x in n_all], color="0.5", lw=0.8, label="slope $n^{-1}$ = O(h$^2$)")
+    first = [r for r in rows if int(r["band"]) == bands[-1] and int(r["n"]) == n_all[0]]
+    if first:  # reference slope, parallel to (half of) the raw error of the highest band
+        ref = 0.5 * fnum(first[0]["raw"])
+        ax.loglog(n_all, [ref * n_all[0] / x for x in n_all], color="0.5", lw=0.8,
+                  label="slope $n^{-1}$ = O(h$^2$)")
     ax.set_xlabel("number of points (Fibonacci unit sphere)")
     ax.set_ylabel("mean |$\\lambda_i$ - l(l+1)| / l(l+1) over band l")
     ax.set_title("Eigenvalue convergence, bands 1-5: raw (solid), corrected (dotted), extrapolated (dashed)",
