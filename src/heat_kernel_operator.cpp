@@ -453,14 +453,13 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   detail::forEachCell(grid, threads, false, [&](detail::CellCandidates& c, int u) {
     thread_local HeatKernelPairs::Attributes a;
     pairs.gather(c, a);
-    const int m = c.size();
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       const int i = grid.pointAt(si);
       c.distances(grid, si);
+      c.within(r2, si);
       Eigen::Index count = 1;
-      for (int k = 0; k < m; ++k)
-        if (c.d2[k] <= r2 && c.position[k] != si && pairs.coupled(c, a, si, i, k))
-          ++count;
+      for (const int k : c.hits)
+        count += pairs.coupled(c, a, si, i, k) ? 1 : 0;
       column_size[i + 1] = count;
     }
   });
@@ -497,17 +496,17 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   detail::forEachCell(grid, threads, true, [&](detail::CellCandidates& c, int u) {
     thread_local HeatKernelPairs::Attributes a;
     pairs.gather(c, a);
-    const int m = c.size();
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       const int i = grid.pointAt(si);
       const double area_i = pairs.area(si);
       c.distances(grid, si);
+      c.within(r2, si);
       Eigen::Index out = column_size[i];
       Eigen::Index diagonal = -1;
       double sum = 0.0;
-      for (int k = 0; k < m; ++k) {
+      for (const int k : c.hits) {
         const double d2 = c.d2[k];
-        if (!(d2 <= r2) || c.position[k] == si || !pairs.coupled(c, a, si, i, k))
+        if (!pairs.coupled(c, a, si, i, k))
           continue;
         const int j = c.index[k];
         if (diagonal < 0 && j > i)
@@ -561,16 +560,16 @@ heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd&
   detail::forEachCell(grid, threads, false, [&](detail::CellCandidates& c, int u) {
     thread_local HeatKernelPairs::Attributes a;
     pairs.gather(c, a);
-    const int m = c.size();
     double* acc = partial.col(u).data();
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       const int i = grid.pointAt(si);
       const double area_i = pairs.area(si);
       const double* hi = rows.col(si).data();
       c.distances(grid, si);
-      for (int k = 0; k < m; ++k) {
+      c.within(r2, si);
+      for (const int k : c.hits) {
         const double d2 = c.d2[k];
-        if (!(d2 <= r2) || c.index[k] <= i || !pairs.coupled(c, a, si, i, k))
+        if (c.index[k] <= i || !pairs.coupled(c, a, si, i, k))
           continue;
         const double w = pairs.weight(area_i, a.area[k], d2);
         const double* hj = rows.col(c.position[k]).data();

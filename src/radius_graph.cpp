@@ -252,16 +252,14 @@ buildRadiusGraph(const Eigen::Matrix3Xd& points, double radius, unsigned int num
 
   // Pass 2: fill each row in place; candidates are in ascending point index, so rows are too.
   detail::forEachCell(grid, threads, true, [&](detail::CellCandidates& c, int u) {
-    const int m = c.size();
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       c.distances(grid, si);
+      c.within(r2, si);
       std::int64_t at = graph.offsets[grid.pointAt(si)];
-      for (int k = 0; k < m; ++k) {
-        if (c.d2[k] <= r2 && c.position[k] != si) {
-          graph.indices[at] = c.index[k];
-          graph.squared_distances[at] = c.d2[k];
-          ++at;
-        }
+      for (const int k : c.hits) {
+        graph.indices[at] = c.index[k];
+        graph.squared_distances[at] = c.d2[k];
+        ++at;
       }
     }
   });

@@ -79,6 +79,7 @@ struct CellCandidates
   std::vector<double> x, y, z;
   std::vector<double> d2; ///< squared distances to the current query (see distances())
   std::vector<std::uint64_t> keys; ///< sort scratch
+  std::vector<int> hits;           ///< see within()
 
   int size() const { return static_cast<int>(index.size()); }
 
@@ -105,6 +106,26 @@ struct CellCandidates
       const double ez = qz - pz[k];
       out[k] = ex * ex + ey * ey + ez * ez;
     }
+  }
+
+  /** \brief hits = the candidates k within the radius of the query at sorted position s (whose
+   *  distances() were computed last), the query itself excluded, in candidate order. Branch-free:
+   *  the in-radius test is unpredictable (about one candidate in four passes), and a compacted
+   *  list lets the per-pair work run without a mispredicted branch per candidate. */
+  void
+  within(double r2, int s)
+  {
+    const int m = size();
+    hits.resize(m);
+    int* out = hits.data();
+    const double* in = d2.data();
+    const int* pos = position.data();
+    int count = 0;
+    for (int k = 0; k < m; ++k) {
+      out[count] = k;
+      count += (in[k] <= r2) & (pos[k] != s);
+    }
+    hits.resize(count);
   }
 
   /** \brief Number of candidates within the radius of the query whose distances() were computed
