@@ -296,7 +296,7 @@ checkThreeSpheres(const double (&centres)[3])
   const double radii[3] = {1.0, 0.5, 1.5};
   for (int k = 0; k < 3; ++k) {
     const auto n = static_cast<std::size_t>(600 * radii[k] * radii[k]);
-    for (const auto& p : positions(makeSphere(n, Sampling::kFibonacci, 1, radii[k]))->points) {
+    for (const auto& p : Cloud(*positions(makeSphere(n, Sampling::kFibonacci, 1, radii[k]))).points) {
       cloud->push_back(pcl::PointXYZ(p.x + static_cast<float>(centres[k]), p.y, p.z));
       component.push_back(k);
     }
@@ -320,35 +320,31 @@ checkThreeSpheres(const double (&centres)[3])
   EXPECT_NEAR(o.basis.reportedEigenvalues()(3), 2.0 / (1.5 * 1.5), 0.01 * 2.0 / (1.5 * 1.5));
 }
 
-// KNOWN BUG at 992c0d0 (found here, not fixed: the operator assembly is not mine): this cloud's
-// operator has 5 graph components, the R = 0.5 sphere split. A stand-alone program building the same
-// spheres at x = 0, 5, 10 through PointLaplacian gets the right 3, so the trigger is not yet
-// isolated. Enable once fixed.
-TEST(Reliability, DISABLED_DisconnectedComponents)
+// Three separate spheres at x = 0, 5, 10. (An earlier version of this test iterated over
+// positions(...)->points, a member of a temporary shared_ptr's cloud: a use-after-free that made the
+// operator look split into 4-5 components. The operator was right; the loops now copy the cloud.)
+TEST(Reliability, DisconnectedComponents)
 {
   checkThreeSpheres({0.0, 5.0, 10.0});
 }
 
-// KNOWN BUG (found by this suite, reported, not fixed here: src/heat_kernel_operator.cpp is not
-// mine): the same three spheres centred at x = 0, 4, -5 give 4 components at commit 992c0d0 --
-// the default SheetCoupling::kNormalConsistent drops 10,518 of the 320,958 pairs within delta and
-// splits the R = 0.5 sphere (kEuclideanBall gives the right 3; at x = 0, 5, 10 both are right).
-// Enable once fixed.
-TEST(Reliability, DISABLED_DisconnectedComponentsOtherLayout)
+// The same three spheres centred at x = 0, 4, -5.
+TEST(Reliability, DisconnectedComponentsOtherLayout)
 {
   checkThreeSpheres({0.0, 4.0, -5.0});
 }
 
-// Very different densities in one cloud: one sphere, 20x denser on its upper half. The kernel
-// follows the sparse half and the first band stays within 10 % of 2. KNOWN BUG at 992c0d0: 3
-// components (the sparse half splits off, see above). Enable once fixed.
+// Very different densities in one cloud: one sphere, 20x denser on its upper half. One component
+// (checked with the use-after-free above fixed), but the first band comes out at 1.764, 12 % low:
+// one global heat time cannot serve a 20:1 density jump (a per-point t is future work). Disabled
+// until then; the assertion states the target, not what we get.
 TEST(Reliability, DISABLED_VeryDifferentDensitiesOnOneSurface)
 {
   Cloud::Ptr cloud(new Cloud);
-  for (const auto& p : positions(makeSphere(6000, Sampling::kFibonacci))->points)
+  for (const auto& p : Cloud(*positions(makeSphere(6000, Sampling::kFibonacci))).points)
     if (p.z > 0)
       cloud->push_back(p);
-  for (const auto& p : positions(makeSphere(300, Sampling::kFibonacci))->points)
+  for (const auto& p : Cloud(*positions(makeSphere(300, Sampling::kFibonacci))).points)
     if (p.z <= 0)
       cloud->push_back(p);
   const Outcome o = harmonics(cloud, 4);
@@ -364,11 +360,11 @@ TEST(Reliability, DISABLED_VeryDifferentDensitiesOnOneSurface)
 TEST(Reliability, VeryDifferentDensitiesAcrossComponentsAreFlagged)
 {
   Cloud::Ptr cloud(new Cloud);
-  for (const auto& p : positions(makeSphere(400, Sampling::kFibonacci))->points)
+  for (const auto& p : Cloud(*positions(makeSphere(400, Sampling::kFibonacci))).points)
     cloud->push_back(p);
-  for (const auto& p : positions(makeSphere(400, Sampling::kFibonacci, 1, 0.5))->points)
+  for (const auto& p : Cloud(*positions(makeSphere(400, Sampling::kFibonacci, 1, 0.5))).points)
     cloud->push_back(pcl::PointXYZ(p.x + 5, p.y, p.z));
-  for (const auto& p : positions(makeSphere(200, Sampling::kFibonacci, 1, 2.0))->points)
+  for (const auto& p : Cloud(*positions(makeSphere(200, Sampling::kFibonacci, 1, 2.0))).points)
     cloud->push_back(pcl::PointXYZ(p.x - 10, p.y, p.z));
   auto mh = harmonicsObject(cloud, 4);
   HarmonicBasis basis;
