@@ -535,9 +535,9 @@ runFig5(const Config& config, Report& report)
  *  (a) PB-MHB "converges perfectly": interior max |L f - 2| <= 1 % of 2;
  *  (b) Belkin's L_P^t has more error ("slight oscillations"): its interior RMS error is above PB-MHB's;
  *  (c) the graph Laplacian "gives constant 0 values": the 90th percentile of the interior |L_G f|
- *      is <= 5 % of 2 (not the maximum: L_G is not scaled by 1/t, so it sees the float rounding of
- *      the lattice: a ring whose rounded z moves a neighbour across the delta sphere changes its
- *      degree, and f up to 16 turns that into isolated spikes of ~0.7 on single rings);
+ *      is <= 5 % of 2 (not the maximum: a few whole rings spike to ~0.7, most likely where the
+ *      float-rounded z moves lattice neighbours across the delta sphere and changes the degree,
+ *      which f up to 16 amplifies; see docs/RESULTS.md);
  *  (d) the symmetrisation "does not converge at all": interior RMS error >= 50 % of 2. */
 inline void
 runFig3(const Config& config, Report& report)
