@@ -140,7 +140,15 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
     // Stage 3: assembly.
     start = Clock::now();
     if (type_ == OperatorType::kPbmhb) {
-      op = assembleHeatKernelOperator(points, normals, sheet_noise, areas, parameters, options_.coupling, threads_);
+      // Assemble into a local and swap: Eigen 3.4's SparseMatrix has no move assignment, so
+      // `op = assemble...` would copy S and briefly hold it twice.
+      LaplaceOperator built =
+          assembleHeatKernelOperator(points, normals, sheet_noise, areas, parameters, options_.coupling, threads_);
+      op.stiffness.swap(built.stiffness);
+      op.mass.swap(built.mass);
+      op.sheet_noise.swap(built.sheet_noise);
+      op.parameters = built.parameters;
+      op.symmetric = built.symmetric;
     }
     else {
       const RadiusGraph graph = buildRadiusGraph(points, parameters.delta, threads_);
