@@ -40,8 +40,10 @@ eigenvalueEstimateName(EigenvalueEstimate e);
  * mu = lambda (1 - (lambda - 2) t / 2) + O(t^2), so the flat correction leaves +t lambda). Both are
  * linear in t, so lambda_0 = 2 mu(t) - mu(2t) removes them whatever the surface; mu(2t) is the
  * Rayleigh quotient h^T S_2t h of each eigenvector with the operator re-assembled at 2t, which is
- * accurate to second order. Measured on Fibonacci spheres this is the closest of the three
- * estimates (docs/RESULTS.md), so it is what tools report by default. NaN when not computed
+ * accurate to second order. Measured on the unit sphere (docs/OPERATOR.md, docs/RESULTS.md) it is
+ * the closest of the three estimates on four of five test clouds over bands 1-3 and on bands 2-5
+ * wherever lambda t <= 0.1; on band 1 it ties with raw (the sphere's l = 1 band has no O(t) bias),
+ * and on random 16,000 points the corrected values were closer. It is what tools report by default. NaN when not computed
  * (non-heat-kernel operators or not enough memory for the 2t operator): then reportedEigenvalues()
  * falls back to the corrected values.
  */
