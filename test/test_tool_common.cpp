@@ -444,6 +444,68 @@ TEST(ToolCommonFields, AppendKeepsInputFieldsAndReplaces)
   EXPECT_FALSE(toPointNormal(toCloud2(smallCloud(3)), back, error));
 }
 
+TEST(ToolCommonFields, IntegerFieldsAppended)
+{
+  // Status codes and counts (pcl_pbmh_voronoi_area): INT32 fields after the input's fields,
+  // values exact; every integer type stores its range; a value that does not fit is refused.
+  auto c2 = toCloud2(smallCloud(4));
+  Eigen::MatrixXd v(4, 2);
+  v << 0, 1, 5, 2, -3, 1, 2147483647, -2147483648.0;
+  std::string error;
+  ASSERT_TRUE(appendFields(c2, {"status", "multiplicity"}, v, pcl::PCLPointField::INT32, error)) << error;
+  ASSERT_EQ(c2.fields.size(), 5u);
+  EXPECT_EQ(c2.fields[3].name, "status");
+  EXPECT_EQ(c2.fields[3].datatype, pcl::PCLPointField::INT32);
+  EXPECT_EQ(c2.fields[4].offset, c2.fields[3].offset + 4);
+  std::vector<double> back;
+  ASSERT_TRUE(getFieldAsDouble(c2, "multiplicity", back, error)) << error;
+  EXPECT_EQ(back, (std::vector<double>{1, 2, 1, -2147483648.0}));
+  ASSERT_TRUE(getFieldAsDouble(c2, "status", back, error)) << error;
+  EXPECT_EQ(back[3], 2147483647.0);
+  for (const std::uint8_t t : {pcl::PCLPointField::INT8, pcl::PCLPointField::UINT8, pcl::PCLPointField::INT16,
+                               pcl::PCLPointField::UINT16, pcl::PCLPointField::UINT32}) {
+    auto c = toCloud2(smallCloud(2));
+    ASSERT_TRUE(appendFields(c, {"k"}, Eigen::MatrixXd::Constant(2, 1, 7.0), t, error)) << int(t) << error;
+    ASSERT_TRUE(getFieldAsDouble(c, "k", back, error));
+    EXPECT_EQ(back[1], 7.0) << int(t);
+  }
+  const auto fields_before = c2.fields.size();
+  const auto refuse = [&](double value, std::uint8_t type) {
+    Eigen::MatrixXd w = Eigen::MatrixXd::Zero(4, 1);
+    w(2, 0) = value;
+    EXPECT_FALSE(appendFields(c2, {"bad"}, w, type, error)) << value;
+    EXPECT_NE(error.find("does not fit"), std::string::npos) << error;
+  };
+  refuse(0.5, pcl::PCLPointField::INT32);
+  refuse(std::numeric_limits<double>::quiet_NaN(), pcl::PCLPointField::INT32);
+  refuse(2147483648.0, pcl::PCLPointField::INT32);
+  refuse(-1.0, pcl::PCLPointField::UINT8);
+  refuse(256.0, pcl::PCLPointField::UINT8);
+  EXPECT_FALSE(appendFields(c2, {"bad"}, Eigen::MatrixXd::Zero(4, 1), 99, error));
+  EXPECT_EQ(c2.fields.size(), fields_before); // unchanged on failure
+}
+
+TEST(ToolCommonSave, OutputChecksBeforeWorkMatchTheWriter)
+{
+  // checkOutputPath (called before any work) refuses what saveCloudAtomic would refuse, with the
+  // same message.
+  TempDir dir;
+  const auto c2 = toCloud2(smallCloud(3));
+  writeBytes(dir.file("in.pcd"), "x");
+  writeBytes(dir.file("plain"), "x");
+  fs::create_directory(dir.file("adir.pcd"));
+  const std::vector<std::string> outputs = {dir.file("in.pcd"), dir.file("missing/o.pcd"), dir.file("plain/o.pcd"),
+                                            dir.file("adir.pcd"), std::string()};
+  for (const std::string& out : outputs) {
+    std::string before, during;
+    EXPECT_FALSE(checkOutputPath(out, {dir.file("in.pcd")}, before)) << out;
+    EXPECT_FALSE(saveCloudAtomic(out, c2, false, dir.file("in.pcd"), during)) << out;
+    EXPECT_EQ(before, during) << out;
+  }
+  std::string error;
+  EXPECT_TRUE(checkOutputPath(dir.file("new.pcd"), {dir.file("in.pcd")}, error)) << error;
+}
+
 TEST(ToolCommonFields, DoubleXyzConverted)
 {
   // fromPCLPointCloud2 would leave double x, y, z unset; ours converts any type.

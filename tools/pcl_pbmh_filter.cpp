@@ -9,14 +9,13 @@
  * kept as it is (normals are not recomputed). The basis is read from a file written by
  * pcl_pbmh_harmonics -basis (validated against the cloud) or computed here.
  */
+#include "basis_source.h"
 #include "tool_common.h"
 
 #include <pcl_pbmh/harmonic_basis.h>
 #include <pcl_pbmh/manifold_harmonics.h>
 #include <pcl_pbmh/point_laplacian.h>
 #include <pcl_pbmh/spectral_transform.h>
-
-#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -39,16 +38,15 @@ using pcl::console::print_value;
 constexpr std::int64_t kDefaultBases = 100;
 constexpr double kDefaultBoost = 1.0;
 constexpr int kDefaultRamp = 2;
-constexpr double kDefaultMemoryFraction = 0.8;
-constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
 
-const std::vector<std::string> kValueOptions = {"-basis",  "-n",        "-filter",   "-keep",    "-cutoff",
-                                                "-band",   "-boost",    "-ramp",     "-t",       "-delta",
-                                                "-t_factor", "-operator", "-threads", "-memory_limit"};
-const std::vector<std::string> kSwitches = {"-estimate_normals"};
-/// Options of the on-the-fly basis computation (refused with -basis).
-const std::vector<std::string> kComputeOnly = {"-n",        "-t",      "-delta",        "-t_factor",
-                                               "-operator", "-threads", "-memory_limit", "-estimate_normals"};
+/// The tool's own value options, then those of the basis source (basis_source.h).
+const std::vector<std::string> kValueOptions = [] {
+  std::vector<std::string> v = {"-filter", "-keep", "-cutoff", "-band", "-boost", "-ramp"};
+  const std::vector<std::string> basis = basisValueOptions();
+  v.insert(v.end(), basis.begin(), basis.end());
+  return v;
+}();
+const std::vector<std::string> kSwitches = basisSwitches();
 
 void
 printHelp(const char* prog)
@@ -83,250 +81,6 @@ printHelp(const char* prog)
   print_info("]\n  -ascii              write ASCII PCD  [binary compressed]\n");
   print_info("  -quiet              print errors only\n");
   print_info("  -h, --help          this help\n");
-}
-
-// ---- shared with pcl_pbmh_salient: a basis from a file (validated) or computed here ----
-
-double
-physicalMemoryBytes()
-{
-  const long pages = ::sysconf(_SC_PHYS_PAGES);
-  const long page_size = ::sysconf(_SC_PAGESIZE);
-  if (pages <= 0 || page_size <= 0)
-    return 0.0;
-  return static_cast<double>(pages) * static_cast<double>(page_size);
-}
-
-void
-printStage(bool quiet, const char* name, double seconds)
-{
-  if (quiet)
-    return;
-  std::fprintf(stderr, "%s: %.3f s\n", name, seconds);
-  std::fflush(stderr);
-}
-
-void
-solverProgress(double fraction, const char* /*stage*/, void* user)
-{
-  static_cast<Progress*>(user)->update(fraction);
-}
-
-bool
-checkOutputPath(const std::string& out, const std::vector<std::string>& inputs, std::string& error)
-{
-  namespace fs = std::filesystem;
-  for (const auto& in : inputs)
-    if (sameFile(out, in)) {
-      error = out + ": output is the same file as input " + in + "; refusing to overwrite the input";
-      return false;
-    }
-  std::error_code ec;
-  if (fs::is_directory(out, ec)) {
-    error = out + ": output is an existing directory";
-    return false;
-  }
-  fs::path dir = fs::path(out).parent_path();
-  if (dir.empty())
-    dir = ".";
-  if (!fs::is_directory(dir, ec)) {
-    error = out + ": output directory " + dir.string() + " does not exist";
-    return false;
-  }
-  if (::access(dir.c_str(), W_OK) != 0) {
-    error = out + ": cannot write to directory " + dir.string() + " (" + errnoText(errno) + ")";
-    return false;
-  }
-  return true;
-}
-
-std::vector<int>
-finiteRows(const Eigen::Matrix3Xd& points)
-{
-  std::vector<int> rows;
-  for (Eigen::Index i = 0; i < points.cols(); ++i)
-    if (points.col(i).allFinite())
-      rows.push_back(static_cast<int>(i));
-  return rows;
-}
-
-/// Same size, one row per finite point in cloud order (the file stores no geometry: another
-/// cloud with the same size and finite points is not detected).
-bool
-checkBasisMatchesCloud(const HarmonicBasis& basis, const std::string& basis_path, const std::string& cloud_path,
-                       const Eigen::Matrix3Xd& points, std::string& error)
-{
-  if (basis.cloud_size != points.cols()) {
-    error = basis_path + ": the basis was computed for a cloud of " + std::to_string(basis.cloud_size) +
-            " points, " + cloud_path + " has " + std::to_string(points.cols());
-    return false;
-  }
-  const std::vector<int> rows = finiteRows(points);
-  if (basis.point_indices != rows) {
-    error = basis_path + ": the basis rows (" + std::to_string(basis.point_indices.size()) +
-            ") are not the finite points of " + cloud_path + " (" + std::to_string(rows.size()) +
-            "): computed for another cloud";
-    return false;
-  }
-  return true;
-}
-
-struct BasisChoice
-{
-  std::string path; ///< basis file; empty = compute
-  std::int64_t n = kDefaultBases;
-  OperatorType type = OperatorType::kPbmhb;
-  bool explicit_t = false, relative = false, estimate_normals = false;
-  double t = 0.0, delta = 0.0, t_factor = 0.5;
-  std::int64_t threads = 0;
-  double memory_gib = 0.0;
-};
-
-/// Parse the basis options; false with a one-line error.
-bool
-parseBasisChoice(int argc, char** argv, std::int64_t default_n, BasisChoice& c, std::string& error)
-{
-  c.n = default_n;
-  if (parseString(argc, argv, "-basis", c.path) == ParseResult::kOk) {
-    for (const auto& o : kComputeOnly)
-      if (pcl::console::find_switch(argc, argv, o.c_str())) {
-        error = "option " + o + " does not apply with -basis (the basis is read, not computed)";
-        return false;
-      }
-    return true;
-  }
-  if (parseInt64(argc, argv, "-n", c.n, 1, std::numeric_limits<int>::max(), error) == ParseResult::kError)
-    return false;
-  std::string op_name;
-  if (parseString(argc, argv, "-operator", op_name) == ParseResult::kOk) {
-    if (!parseOperatorType(op_name, c.type)) {
-      error = "option -operator: '" + op_name + "' is not one of pbmhb, belkin_sym, graph, kirchhoff, tutte";
-      return false;
-    }
-    if (c.type == OperatorType::kBelkin) {
-      error = "option -operator: belkin (L_P^t) is not symmetric, its eigenvectors are no orthonormal basis; "
-              "use belkin_sym";
-      return false;
-    }
-  }
-  const ParseResult t_given = parseDouble(argc, argv, "-t", c.t, 1e-300, 1e300, error);
-  const ParseResult delta_given =
-      t_given == ParseResult::kError ? t_given : parseDouble(argc, argv, "-delta", c.delta, 1e-300, 1e300, error);
-  const ParseResult factor_given =
-      delta_given == ParseResult::kError ? delta_given
-                                         : parseDouble(argc, argv, "-t_factor", c.t_factor, 1e-6, 1e6, error);
-  if (factor_given == ParseResult::kError)
-    return false;
-  if (delta_given == ParseResult::kOk && t_given != ParseResult::kOk) {
-    error = "option -delta needs -t (an explicit heat time)";
-    return false;
-  }
-  if (factor_given == ParseResult::kOk && t_given == ParseResult::kOk) {
-    error = "options -t and -t_factor exclude each other";
-    return false;
-  }
-  c.explicit_t = t_given == ParseResult::kOk;
-  c.relative = factor_given == ParseResult::kOk;
-  c.estimate_normals = pcl::console::find_switch(argc, argv, "-estimate_normals");
-  if (parseInt64(argc, argv, "-threads", c.threads, 0, 4096, error) == ParseResult::kError)
-    return false;
-  c.memory_gib = kDefaultMemoryFraction * physicalMemoryBytes() / kGiB;
-  return parseDouble(argc, argv, "-memory_limit", c.memory_gib, 0.0, 1e9, error) != ParseResult::kError;
-}
-
-template <typename PointT, typename NormalT>
-bool
-computeBasisWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
-                 const typename pcl::PointCloud<NormalT>::Ptr& normals, const BasisChoice& c, bool quiet,
-                 HarmonicBasis& basis, std::string& error)
-{
-  PointLaplacian<PointT, NormalT> laplacian;
-  laplacian.setInputCloud(cloud);
-  if (normals)
-    laplacian.setInputNormals(normals);
-  laplacian.setOperatorType(c.type);
-  if (c.explicit_t)
-    laplacian.setHeatTime(c.t, c.delta);
-  else if (c.relative)
-    laplacian.setRelativeHeatTime(c.t_factor);
-  laplacian.setNumberOfThreads(static_cast<unsigned int>(c.threads));
-  LaplaceOperator op;
-  bool ok = false;
-  {
-    // The library's messages would precede ours; the reason comes back in getLastError().
-    ScopedVerbosity silence(pcl::console::L_ALWAYS);
-    ok = laplacian.compute(op);
-  }
-  if (!ok) {
-    error = "cannot build the operator: " + laplacian.getLastError();
-    return false;
-  }
-  const std::array<double, 3>& s = laplacian.getStageSeconds();
-  printStage(quiet, "areas (kNN, normals, cells)", s[0]);
-  printStage(quiet, "parameters", s[1]);
-  printStage(quiet, "assembly", s[2]);
-
-  HarmonicsOptions options;
-  options.number_of_bases = static_cast<int>(c.n);
-  options.solver.memory_limit_bytes = static_cast<std::size_t>(c.memory_gib * kGiB);
-  Progress progress("eigen iterations", 1.0, quiet, 1.0);
-  options.solver.progress = &solverProgress;
-  options.solver.progress_user = &progress;
-  EigenSolverResult stats;
-  {
-    ScopedVerbosity silence(pcl::console::L_ALWAYS);
-    ok = computeManifoldHarmonics(op, options, basis, error, &stats);
-  }
-  if (!ok) {
-    if (error.find("GiB") != std::string::npos)
-      error += " (-memory_limit to change the limit)";
-    error = "cannot compute the basis: " + error;
-    return false;
-  }
-  printStage(quiet, "eigen factorisation", stats.factorization_seconds);
-  printStage(quiet, "eigen iterations", stats.iteration_seconds);
-  if (basis.component_count > 1 && !quiet)
-    pcl::console::print_warn("Warning: the cloud has %d disconnected components: the first %d eigenvalues are 0 "
-                             "(one constant per component)\n",
-                             basis.component_count, basis.component_count);
-  return true;
-}
-
-/// The basis of the cloud: read from c.path and validated, or computed (input normals used).
-bool
-obtainBasis(const pcl::PCLPointCloud2& cloud2, const Eigen::Matrix3Xd& points, const std::string& in_path,
-            const BasisChoice& c, bool quiet, HarmonicBasis& basis, std::string& error)
-{
-  if (!c.path.empty()) {
-    pcl::console::TicToc tic;
-    tic.tic();
-    if (!loadHarmonicBasis(c.path, basis, error))
-      return false;
-    if (!checkBasisMatchesCloud(basis, c.path, in_path, points, error))
-      return false;
-    printStage(quiet, "load basis", tic.toc() / 1000.0);
-    return true;
-  }
-  const std::size_t finite = finiteRows(points).size();
-  if (static_cast<std::size_t>(c.n) > finite) {
-    error = "option -n: " + std::to_string(c.n) + " bases asked, the cloud has only " + std::to_string(finite) +
-            " finite points";
-    return false;
-  }
-  if (hasNormals(cloud2) && !c.estimate_normals) {
-    pcl::PointCloud<pcl::PointNormal>::Ptr pn(new pcl::PointCloud<pcl::PointNormal>);
-    if (!toPointNormal(cloud2, *pn, error)) {
-      error = in_path + ": " + error;
-      return false;
-    }
-    return computeBasisWith<pcl::PointNormal, pcl::PointNormal>(pn, pn, c, quiet, basis, error);
-  }
-  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
-  if (!toPointXYZ(cloud2, *xyz, error)) {
-    error = in_path + ": " + error;
-    return false;
-  }
-  return computeBasisWith<pcl::PointXYZ, pcl::Normal>(xyz, nullptr, c, quiet, basis, error);
 }
 
 // ---- filter-specific ----

@@ -9,14 +9,13 @@
  * Optionally writes the eigenvalues (text, one per line) and the whole basis (binary basis file,
  * see harmonic_basis.h), or skips the computation and writes the fields of a saved basis.
  */
+#include "basis_source.h"
 #include "tool_common.h"
 
 #include <pcl_pbmh/harmonic_basis.h>
 #include <pcl_pbmh/laplace_operator.h>
 #include <pcl_pbmh/manifold_harmonics.h>
 #include <pcl_pbmh/point_laplacian.h>
-
-#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -37,29 +36,19 @@ using pcl::console::print_value;
 
 constexpr std::int64_t kDefaultBases = 100;
 constexpr std::int64_t kDefaultFields = 16; // about what pcl_viewer reaches by keys
-constexpr double kDefaultMemoryFraction = 0.8;
 constexpr int kEigenvaluesShown = 8;
-constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
 
 const std::vector<std::string> kValueOptions = {"-n",         "-eigenvalues", "-basis",   "-fields",
                                                 "-load_basis", "-t",          "-delta",   "-t_factor",
                                                 "-operator",   "-report",     "-threads", "-memory_limit"};
 const std::vector<std::string> kSwitches = {"-estimate_normals"};
-/// Options that only make sense when the basis is computed here (refused with -load_basis).
-const std::vector<std::string> kComputeOnly = {"-n",        "-basis",   "-t",           "-delta",
-                                               "-t_factor", "-operator", "-threads",    "-memory_limit",
-                                               "-estimate_normals"};
-
-/// Physical memory in bytes (0 if unknown).
-double
-physicalMemoryBytes()
-{
-  const long pages = ::sysconf(_SC_PHYS_PAGES);
-  const long page_size = ::sysconf(_SC_PAGESIZE);
-  if (pages <= 0 || page_size <= 0)
-    return 0.0;
-  return static_cast<double>(pages) * static_cast<double>(page_size);
-}
+/// Options that only make sense when the basis is computed here (refused with -load_basis): those
+/// of the on-the-fly basis of pcl_pbmh_filter / pcl_pbmh_salient, and -basis (saving it).
+const std::vector<std::string> kComputeOnly = [] {
+  std::vector<std::string> v = basisComputeOptions();
+  v.push_back("-basis");
+  return v;
+}();
 
 void
 printHelp(const char* prog)
@@ -103,156 +92,6 @@ printHelp(const char* prog)
   print_info("]\n  -ascii              write ASCII PCD  [binary compressed]\n");
   print_info("  -quiet              print errors only\n");
   print_info("  -h, --help          this help\n");
-}
-
-/// Solver progress callback -> Progress.
-void
-solverProgress(double fraction, const char* /*stage*/, void* user)
-{
-  static_cast<Progress*>(user)->update(fraction);
-}
-
-/// "name: 1.234 s" on stderr, the StageTimer format, for stages timed inside the library.
-void
-printStage(bool quiet, const char* name, double seconds)
-{
-  if (quiet)
-    return;
-  std::fprintf(stderr, "%s: %.3f s\n", name, seconds);
-  std::fflush(stderr);
-}
-
-/// Output checks that can be made before any work (the write itself checks again): so that a
-/// long computation is not wasted on an output that cannot be written.
-bool
-checkOutputPath(const std::string& out, const std::vector<std::string>& inputs, std::string& error)
-{
-  namespace fs = std::filesystem;
-  for (const auto& in : inputs)
-    if (sameFile(out, in)) {
-      error = out + ": output is the same file as input " + in + "; refusing to overwrite the input";
-      return false;
-    }
-  std::error_code ec;
-  if (fs::is_directory(out, ec)) {
-    error = out + ": output is an existing directory";
-    return false;
-  }
-  fs::path dir = fs::path(out).parent_path();
-  if (dir.empty())
-    dir = ".";
-  if (!fs::is_directory(dir, ec)) {
-    error = out + ": output directory " + dir.string() + " does not exist";
-    return false;
-  }
-  if (::access(dir.c_str(), W_OK) != 0) {
-    error = out + ": cannot write to directory " + dir.string() + " (" + errnoText(errno) + ")";
-    return false;
-  }
-  return true;
-}
-
-/// Cloud indices of the finite points (the operator rows, in cloud order).
-std::vector<int>
-finiteRows(const Eigen::Matrix3Xd& points)
-{
-  std::vector<int> rows;
-  rows.reserve(static_cast<std::size_t>(points.cols()));
-  for (Eigen::Index i = 0; i < points.cols(); ++i)
-    if (points.col(i).allFinite())
-      rows.push_back(static_cast<int>(i));
-  return rows;
-}
-
-/// A saved basis belongs to a cloud when it has the cloud's size and one row per finite point,
-/// in cloud order (what PointLaplacian builds). The file stores no geometry, so a different cloud
-/// with the same size and the same finite points is not detected.
-bool
-checkBasisMatchesCloud(const HarmonicBasis& basis, const std::string& basis_path, const std::string& cloud_path,
-                       const Eigen::Matrix3Xd& points, std::string& error)
-{
-  const std::int64_t n_cloud = points.cols();
-  if (basis.cloud_size != n_cloud) {
-    error = basis_path + ": the basis was computed for a cloud of " + std::to_string(basis.cloud_size) +
-            " points, " + cloud_path + " has " + std::to_string(n_cloud);
-    return false;
-  }
-  const std::vector<int> rows = finiteRows(points);
-  if (basis.point_indices != rows) {
-    error = basis_path + ": the basis rows (" + std::to_string(basis.point_indices.size()) +
-            ") are not the finite points of " + cloud_path + " (" + std::to_string(rows.size()) +
-            "): computed for another cloud";
-    return false;
-  }
-  return true;
-}
-
-/// Operator options shared by the computing paths.
-struct OperatorChoice
-{
-  OperatorType type = OperatorType::kPbmhb;
-  bool explicit_t = false;
-  double t = 0.0, delta = 0.0;
-  bool relative = false;
-  double t_factor = 0.5;
-  bool estimate_normals = false;
-  unsigned int threads = 0;
-};
-
-/// Build the operator of a cloud (input normals used when present, unless estimate_normals).
-/// Library messages are silenced: the one-line reason comes back in `error`.
-template <typename PointT, typename NormalT>
-bool
-buildOperatorWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
-                  const typename pcl::PointCloud<NormalT>::Ptr& normals, const OperatorChoice& c,
-                  LaplaceOperator& op, HeatTimeSelection& selection, std::array<double, 3>& seconds,
-                  std::array<std::size_t, kCellStatusCount>& status, std::string& error)
-{
-  PointLaplacian<PointT, NormalT> laplacian;
-  laplacian.setInputCloud(cloud);
-  if (normals)
-    laplacian.setInputNormals(normals);
-  laplacian.setOperatorType(c.type);
-  if (c.explicit_t)
-    laplacian.setHeatTime(c.t, c.delta);
-  else if (c.relative)
-    laplacian.setRelativeHeatTime(c.t_factor);
-  laplacian.setNumberOfThreads(c.threads);
-  bool ok = false;
-  {
-    ScopedVerbosity silence(pcl::console::L_ALWAYS);
-    ok = laplacian.compute(op);
-  }
-  if (!ok) {
-    error = "cannot build the operator: " + laplacian.getLastError();
-    return false;
-  }
-  selection = laplacian.getHeatTimeSelection();
-  seconds = laplacian.getStageSeconds();
-  status = laplacian.getStatusCounts();
-  return true;
-}
-
-bool
-buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, const OperatorChoice& c,
-              LaplaceOperator& op, HeatTimeSelection& selection, std::array<double, 3>& seconds,
-              std::array<std::size_t, kCellStatusCount>& status, bool& used_input_normals, std::string& error)
-{
-  used_input_normals = hasNormals(cloud2) && !c.estimate_normals;
-  if (used_input_normals) {
-    pcl::PointCloud<pcl::PointNormal>::Ptr pn(new pcl::PointCloud<pcl::PointNormal>);
-    if (!toPointNormal(cloud2, *pn, error)) {
-      error = in_path + ": " + error;
-      return false;
-    }
-    return buildOperatorWith<pcl::PointNormal, pcl::PointNormal>(pn, pn, c, op, selection, seconds, status, error);
-  }
-  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
-  if (!toPointXYZ(cloud2, *xyz, error)) {
-    error = in_path + ": " + error;
-    return false;
-  }
-  return buildOperatorWith<pcl::PointXYZ, pcl::Normal>(xyz, nullptr, c, op, selection, seconds, status, error);
 }
 
 bool
@@ -316,7 +155,7 @@ main(int argc, char** argv)
     return fail(out_path + ": the output must be a .pcd file");
 
   // ---- options ----
-  std::string load_basis_path, basis_path, eigenvalues_path, fields_text, report_text = "extrapolated", op_name;
+  std::string load_basis_path, basis_path, eigenvalues_path, fields_text, report_text = "extrapolated";
   const bool load_mode = parseString(argc, argv, "-load_basis", load_basis_path) == ParseResult::kOk;
   parseString(argc, argv, "-basis", basis_path);
   parseString(argc, argv, "-eigenvalues", eigenvalues_path);
@@ -344,35 +183,9 @@ main(int argc, char** argv)
     return fail("option -report: '" + report_text + "' is not one of raw, corrected, extrapolated");
 
   OperatorChoice choice;
-  choice.estimate_normals = pcl::console::find_switch(argc, argv, "-estimate_normals");
-  if (parseString(argc, argv, "-operator", op_name) == ParseResult::kOk) {
-    if (!parseOperatorType(op_name, choice.type))
-      return fail("option -operator: '" + op_name + "' is not one of pbmhb, belkin_sym, graph, kirchhoff, tutte");
-    if (choice.type == OperatorType::kBelkin)
-      return fail("option -operator: belkin (L_P^t) is not symmetric, its eigenvectors are no orthonormal basis; "
-                  "use belkin_sym");
-  }
-  const ParseResult t_given = parseDouble(argc, argv, "-t", choice.t, 1e-300, 1e300, error);
-  if (t_given == ParseResult::kError)
+  if (!parseOperatorChoice(argc, argv, true, choice, error))
     return fail(error);
-  const ParseResult delta_given = parseDouble(argc, argv, "-delta", choice.delta, 1e-300, 1e300, error);
-  if (delta_given == ParseResult::kError)
-    return fail(error);
-  const ParseResult factor_given = parseDouble(argc, argv, "-t_factor", choice.t_factor, 1e-6, 1e6, error);
-  if (factor_given == ParseResult::kError)
-    return fail(error);
-  if (delta_given == ParseResult::kOk && t_given != ParseResult::kOk)
-    return fail("option -delta needs -t (an explicit heat time)");
-  if (factor_given == ParseResult::kOk && t_given == ParseResult::kOk)
-    return fail("options -t and -t_factor exclude each other");
-  choice.explicit_t = t_given == ParseResult::kOk;
-  choice.relative = factor_given == ParseResult::kOk;
-  std::int64_t threads = 0;
-  if (parseInt64(argc, argv, "-threads", threads, 0, 4096, error) == ParseResult::kError)
-    return fail(error);
-  choice.threads = static_cast<unsigned int>(threads);
-  const double physical = physicalMemoryBytes();
-  double memory_gb = kDefaultMemoryFraction * physical / kGiB;
+  double memory_gb = kDefaultMemoryFraction * physicalMemoryBytes() / kGiB;
   if (parseDouble(argc, argv, "-memory_limit", memory_gb, 0.0, 1e9, error) == ParseResult::kError)
     return fail(error);
 
@@ -406,10 +219,7 @@ main(int argc, char** argv)
     return fail(in_path + ": the cloud has no finite point");
 
   HarmonicBasis basis;
-  LaplaceOperator op;
-  HeatTimeSelection selection;
-  std::array<std::size_t, kCellStatusCount> status{};
-  bool used_input_normals = false;
+  BuiltOperator built;
   if (load_mode) {
     timer.start("load basis");
     if (!loadHarmonicBasis(load_basis_path, basis, error))
@@ -424,36 +234,14 @@ main(int argc, char** argv)
       return fail("option -n: " + std::to_string(n) + " bases asked, the cloud has only " +
                   std::to_string(finite_count) + " finite points");
     timer.stop();
-    std::array<double, 3> seconds{};
-    if (!buildOperator(cloud2, in_path, choice, op, selection, seconds, status, used_input_normals, error))
+    if (!buildOperator(cloud2, in_path, choice, common.quiet, built, error))
       return fail(error);
-    printStage(common.quiet, "areas (kNN, normals, cells)", seconds[0]);
-    printStage(common.quiet, "parameters", seconds[1]);
-    printStage(common.quiet, "assembly", seconds[2]);
-
-    HarmonicsOptions options;
-    options.number_of_bases = static_cast<int>(n);
-    options.reported = reported;
-    options.solver.memory_limit_bytes = static_cast<std::size_t>(memory_gb * kGiB);
-    Progress progress("eigen iterations", 1.0, common.quiet, 1.0);
-    options.solver.progress = &solverProgress;
-    options.solver.progress_user = &progress;
-    EigenSolverResult stats;
     pcl::console::TicToc tic;
     tic.tic();
-    bool ok = false;
-    {
-      ScopedVerbosity silence(pcl::console::L_ALWAYS); // our own component warning below
-      ok = computeManifoldHarmonics(op, options, basis, error, &stats);
-    }
-    if (!ok) {
-      if (error.find("GiB") != std::string::npos)
-        error += " (-memory_limit to change the limit)";
-      return fail("cannot compute the basis: " + error);
-    }
+    EigenSolverResult stats;
+    if (!solveBasis(built.op, n, reported, memory_gb, common.quiet, basis, stats, error))
+      return fail(error);
     const double total = tic.toc() / 1000.0;
-    printStage(common.quiet, "eigen factorisation", stats.factorization_seconds);
-    printStage(common.quiet, "eigen iterations", stats.iteration_seconds);
     printStage(common.quiet, "eigenvalue estimates",
                std::max(0.0, total - stats.factorization_seconds - stats.iteration_seconds));
     if (!basis_path.empty()) {
@@ -463,6 +251,10 @@ main(int argc, char** argv)
       timer.stop();
     }
   }
+  const LaplaceOperator& op = built.op;
+  const HeatTimeSelection& selection = built.selection;
+  const std::array<std::size_t, kCellStatusCount>& status = built.status;
+  const bool used_input_normals = built.used_input_normals;
 
   // ---- fields ----
   const Eigen::Index nb = basis.size();

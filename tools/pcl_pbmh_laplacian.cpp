@@ -13,8 +13,6 @@
 #include <pcl_pbmh/laplace_operator.h>
 #include <pcl_pbmh/point_laplacian.h>
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -64,106 +62,6 @@ printHelp(const char* prog)
   print_info("]\n  -ascii              write the -apply PCD as ASCII  [binary compressed]\n");
   print_info("  -quiet              print errors only\n");
   print_info("  -h, --help          this help\n");
-}
-
-void
-printStage(bool quiet, const char* name, double seconds)
-{
-  if (quiet)
-    return;
-  std::fprintf(stderr, "%s: %.3f s\n", name, seconds);
-  std::fflush(stderr);
-}
-
-/// Output checks made before any work (the write itself checks again).
-bool
-checkOutputPath(const std::string& out, const std::vector<std::string>& inputs, std::string& error)
-{
-  namespace fs = std::filesystem;
-  for (const auto& in : inputs)
-    if (sameFile(out, in)) {
-      error = out + ": output is the same file as input " + in + "; refusing to overwrite the input";
-      return false;
-    }
-  std::error_code ec;
-  if (fs::is_directory(out, ec)) {
-    error = out + ": output is an existing directory";
-    return false;
-  }
-  fs::path dir = fs::path(out).parent_path();
-  if (dir.empty())
-    dir = ".";
-  if (!fs::is_directory(dir, ec)) {
-    error = out + ": output directory " + dir.string() + " does not exist";
-    return false;
-  }
-  if (::access(dir.c_str(), W_OK) != 0) {
-    error = out + ": cannot write to directory " + dir.string() + " (" + errnoText(errno) + ")";
-    return false;
-  }
-  return true;
-}
-
-struct OperatorChoice
-{
-  OperatorType type = OperatorType::kPbmhb;
-  bool explicit_t = false;
-  double t = 0.0, delta = 0.0;
-  bool relative = false;
-  double t_factor = 0.5;
-  bool estimate_normals = false;
-  unsigned int threads = 0;
-};
-
-template <typename PointT, typename NormalT>
-bool
-buildOperatorWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
-                  const typename pcl::PointCloud<NormalT>::Ptr& normals, const OperatorChoice& c,
-                  LaplaceOperator& op, std::array<double, 3>& seconds, std::string& error)
-{
-  PointLaplacian<PointT, NormalT> laplacian;
-  laplacian.setInputCloud(cloud);
-  if (normals)
-    laplacian.setInputNormals(normals);
-  laplacian.setOperatorType(c.type);
-  if (c.explicit_t)
-    laplacian.setHeatTime(c.t, c.delta);
-  else if (c.relative)
-    laplacian.setRelativeHeatTime(c.t_factor);
-  laplacian.setNumberOfThreads(c.threads);
-  bool ok = false;
-  {
-    // The library's own messages would precede ours; the reason comes back in getLastError().
-    ScopedVerbosity silence(pcl::console::L_ALWAYS);
-    ok = laplacian.compute(op);
-  }
-  if (!ok) {
-    error = "cannot build the operator: " + laplacian.getLastError();
-    return false;
-  }
-  seconds = laplacian.getStageSeconds();
-  return true;
-}
-
-bool
-buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, const OperatorChoice& c,
-              LaplaceOperator& op, std::array<double, 3>& seconds, bool& used_input_normals, std::string& error)
-{
-  used_input_normals = hasNormals(cloud2) && !c.estimate_normals;
-  if (used_input_normals) {
-    pcl::PointCloud<pcl::PointNormal>::Ptr pn(new pcl::PointCloud<pcl::PointNormal>);
-    if (!toPointNormal(cloud2, *pn, error)) {
-      error = in_path + ": " + error;
-      return false;
-    }
-    return buildOperatorWith<pcl::PointNormal, pcl::PointNormal>(pn, pn, c, op, seconds, error);
-  }
-  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
-  if (!toPointXYZ(cloud2, *xyz, error)) {
-    error = in_path + ": " + error;
-    return false;
-  }
-  return buildOperatorWith<pcl::PointXYZ, pcl::Normal>(xyz, nullptr, c, op, seconds, error);
 }
 
 /// One '%' comment line describing the operator (Matrix Market allows comments after the banner).
@@ -262,32 +160,11 @@ main(int argc, char** argv)
   const std::string in_path = pos[0];
 
   OperatorChoice choice;
-  choice.estimate_normals = pcl::console::find_switch(ac, av, "-estimate_normals");
-  std::string op_name, stiffness_path, mass_path;
-  if (parseString(ac, av, "-operator", op_name) == ParseResult::kOk && !parseOperatorType(op_name, choice.type))
-    return fail("option -operator: '" + op_name +
-                "' is not one of pbmhb, belkin, belkin_sym, graph, kirchhoff, tutte");
+  if (!parseOperatorChoice(ac, av, false, choice, error))
+    return fail(error);
+  std::string stiffness_path, mass_path;
   parseString(ac, av, "-stiffness", stiffness_path);
   parseString(ac, av, "-mass", mass_path);
-  const ParseResult t_given = parseDouble(ac, av, "-t", choice.t, 1e-300, 1e300, error);
-  if (t_given == ParseResult::kError)
-    return fail(error);
-  const ParseResult delta_given = parseDouble(ac, av, "-delta", choice.delta, 1e-300, 1e300, error);
-  if (delta_given == ParseResult::kError)
-    return fail(error);
-  const ParseResult factor_given = parseDouble(ac, av, "-t_factor", choice.t_factor, 1e-6, 1e6, error);
-  if (factor_given == ParseResult::kError)
-    return fail(error);
-  if (delta_given == ParseResult::kOk && t_given != ParseResult::kOk)
-    return fail("option -delta needs -t (an explicit heat time)");
-  if (factor_given == ParseResult::kOk && t_given == ParseResult::kOk)
-    return fail("options -t and -t_factor exclude each other");
-  choice.explicit_t = t_given == ParseResult::kOk;
-  choice.relative = factor_given == ParseResult::kOk;
-  std::int64_t threads = 0;
-  if (parseInt64(ac, av, "-threads", threads, 0, 4096, error) == ParseResult::kError)
-    return fail(error);
-  choice.threads = static_cast<unsigned int>(threads);
 
   std::vector<std::string> outputs;
   for (const std::string* p : {&stiffness_path, &mass_path, &apply_out})
@@ -318,14 +195,11 @@ main(int argc, char** argv)
   }
   timer.stop();
 
-  LaplaceOperator op;
-  std::array<double, 3> seconds{};
-  bool used_input_normals = false;
-  if (!buildOperator(cloud2, in_path, choice, op, seconds, used_input_normals, error))
+  BuiltOperator built;
+  if (!buildOperator(cloud2, in_path, choice, common.quiet, built, error))
     return fail(error);
-  printStage(common.quiet, "areas (kNN, normals, cells)", seconds[0]);
-  printStage(common.quiet, "parameters", seconds[1]);
-  printStage(common.quiet, "assembly", seconds[2]);
+  const LaplaceOperator& op = built.op;
+  const bool used_input_normals = built.used_input_normals;
   const Eigen::Index N = op.size();
 
   // f on the operator rows; a NaN there would spread to every neighbour through S.

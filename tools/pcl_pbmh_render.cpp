@@ -171,31 +171,16 @@ parseRange(const std::string& text, double& lower, double& upper, std::string& e
   return true;
 }
 
-/// Checks on the output path that can be made before any work (the write itself repeats them).
+/// Checks on the output path that can be made before any work (the write itself repeats them):
+/// tools::checkOutputPath, and an existing output must be writable (it is replaced by a rename,
+/// which a read-only file would not prevent, but a read-only output is most likely a mistake).
 bool
 checkOutputPath(const std::string& out, const std::string& in, std::string& error)
 {
   namespace fs = std::filesystem;
-  if (tools::sameFile(out, in)) {
-    error = out + ": output is the same file as the input; refusing to overwrite the input";
+  if (!tools::checkOutputPath(out, {in}, error))
     return false;
-  }
   std::error_code ec;
-  if (fs::is_directory(out, ec)) {
-    error = out + ": output is an existing directory";
-    return false;
-  }
-  fs::path dir = fs::path(out).parent_path();
-  if (dir.empty())
-    dir = ".";
-  if (!fs::is_directory(dir, ec)) {
-    error = out + ": output directory " + dir.string() + " does not exist";
-    return false;
-  }
-  if (::access(dir.c_str(), W_OK) != 0) {
-    error = out + ": cannot write to directory " + dir.string() + " (" + tools::errnoText(errno) + ")";
-    return false;
-  }
   if (fs::exists(out, ec) && ::access(out.c_str(), W_OK) != 0) {
     error = out + ": existing output is not writable (" + tools::errnoText(errno) + ")";
     return false;

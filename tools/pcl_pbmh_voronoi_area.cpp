@@ -13,7 +13,6 @@
 #include <pcl_pbmh/voronoi_area.h>
 
 #include <cstdint>
-#include <cstring>
 #include <string>
 #include <vector>
 
@@ -74,64 +73,6 @@ printHelp(const char* prog)
   print_info("]\n  -ascii             write ASCII PCD  [binary compressed]\n");
   print_info("  -quiet             print errors only\n");
   print_info("  -h, --help         this help\n");
-}
-
-/// Append int32 fields after the existing ones (same-named fields are replaced).
-bool
-appendInt32Fields(pcl::PCLPointCloud2& cloud, const std::vector<std::string>& names,
-                  const std::vector<const std::vector<std::int32_t>*>& values, std::string& error)
-{
-  const std::uint64_t n = pointCount(cloud);
-  for (const auto* v : values)
-    if (v->size() != n) {
-      error = "internal error: field size mismatch";
-      return false;
-    }
-  if (!checkLayout(cloud, error))
-    return false;
-  pcl::PCLPointCloud2 out;
-  out.header = cloud.header;
-  out.width = cloud.width;
-  out.height = cloud.height;
-  out.is_bigendian = cloud.is_bigendian;
-  out.is_dense = cloud.is_dense;
-  std::vector<const pcl::PCLPointField*> kept;
-  std::uint32_t step = 0;
-  for (const auto& f : cloud.fields) {
-    if (std::find(names.begin(), names.end(), f.name) != names.end())
-      continue;
-    pcl::PCLPointField g = f;
-    g.offset = step;
-    step += static_cast<std::uint32_t>(datatypeSize(f.datatype) * std::max<std::uint32_t>(f.count, 1));
-    out.fields.push_back(g);
-    kept.push_back(&f);
-  }
-  const std::uint32_t first_new = step;
-  for (const auto& name : names) {
-    pcl::PCLPointField f;
-    f.name = name;
-    f.offset = step;
-    f.datatype = pcl::PCLPointField::INT32;
-    f.count = 1;
-    out.fields.push_back(f);
-    step += 4;
-  }
-  out.point_step = step;
-  out.row_step = step * out.width;
-  out.data.resize(static_cast<std::size_t>(n) * step);
-  for (std::size_t i = 0; i < n; ++i) {
-    std::uint8_t* dst = out.data.data() + i * step;
-    for (std::size_t k = 0; k < kept.size(); ++k) {
-      const std::size_t len =
-          datatypeSize(kept[k]->datatype) * std::max<std::uint32_t>(kept[k]->count, 1);
-      std::memcpy(dst + out.fields[k].offset,
-                  cloud.data.data() + i * cloud.point_step + kept[k]->offset, len);
-    }
-    for (std::size_t k = 0; k < names.size(); ++k)
-      std::memcpy(dst + first_new + 4 * k, &(*values[k])[i], 4);
-  }
-  cloud = std::move(out);
-  return true;
 }
 
 bool
@@ -247,16 +188,15 @@ main(int argc, char** argv)
                       pcl::PCLPointField::FLOAT32, error))
       return fail(error);
   }
-  Eigen::MatrixXd av(n, 2);
-  std::vector<std::int32_t> status(n), multiplicity(n);
+  Eigen::MatrixXd av(n, 2), iv(n, 2); // doubles hold the int32 codes and counts exactly
   for (std::size_t i = 0; i < n; ++i) {
     av(i, 0) = areas[i].area;
     av(i, 1) = areas[i].sampling_radius;
-    status[i] = areas[i].status;
-    multiplicity[i] = areas[i].multiplicity;
+    iv(i, 0) = areas[i].status;
+    iv(i, 1) = areas[i].multiplicity;
   }
   if (!appendFields(cloud2, {"area", "sampling_radius"}, av, pcl::PCLPointField::FLOAT64, error) ||
-      !appendInt32Fields(cloud2, {"status", "multiplicity"}, {&status, &multiplicity}, error))
+      !appendFields(cloud2, {"status", "multiplicity"}, iv, pcl::PCLPointField::INT32, error))
     return fail(error);
   cloud2.is_dense = cloud2.is_dense && areas.is_dense;
   if (!saveCloudAtomic(out_path, cloud2, common.ascii, in_path, error))

@@ -23,9 +23,13 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
+#include <pcl_pbmh/laplace_operator.h>
+#include <pcl_pbmh/point_laplacian.h>
+
 #include <Eigen/Core>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -540,14 +544,73 @@ toPointNormal(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointNormal
   return true;
 }
 
+namespace detail {
+
+/** \brief Store v at p as integer type T if v is finite, integral and in T's range. */
+template <typename T>
+inline bool
+storeInteger(double v, std::uint8_t* p)
+{
+  if (!(std::isfinite(v) && v == std::floor(v) && v >= static_cast<double>(std::numeric_limits<T>::min()) &&
+        v <= static_cast<double>(std::numeric_limits<T>::max())))
+    return false;
+  const T x = static_cast<T>(v);
+  std::memcpy(p, &x, sizeof(T)); // memcpy: PCD data need not be aligned for T
+  return true;
+}
+
+/** \brief Store v at p as a value of PCL datatype `datatype`. FLOAT32 rounds, FLOAT64 is exact,
+ *  integer types need a finite integral v inside the type's range. Returns false if v does not fit. */
+inline bool
+storeAs(std::uint8_t datatype, double v, std::uint8_t* p)
+{
+  switch (datatype) {
+  case pcl::PCLPointField::FLOAT32: {
+    const float x = static_cast<float>(v);
+    std::memcpy(p, &x, 4);
+    return true;
+  }
+  case pcl::PCLPointField::FLOAT64: std::memcpy(p, &v, 8); return true;
+  case pcl::PCLPointField::INT8: return storeInteger<std::int8_t>(v, p);
+  case pcl::PCLPointField::UINT8: return storeInteger<std::uint8_t>(v, p);
+  case pcl::PCLPointField::INT16: return storeInteger<std::int16_t>(v, p);
+  case pcl::PCLPointField::UINT16: return storeInteger<std::uint16_t>(v, p);
+  case pcl::PCLPointField::INT32: return storeInteger<std::int32_t>(v, p);
+  case pcl::PCLPointField::UINT32: return storeInteger<std::uint32_t>(v, p);
+  default: return false;
+  }
+}
+
+/** \brief PCD type letter and size of a datatype, for messages ("F4", "I4", ...). */
+inline std::string
+datatypeName(std::uint8_t datatype)
+{
+  switch (datatype) {
+  case pcl::PCLPointField::INT8: return "I1";
+  case pcl::PCLPointField::UINT8: return "U1";
+  case pcl::PCLPointField::INT16: return "I2";
+  case pcl::PCLPointField::UINT16: return "U2";
+  case pcl::PCLPointField::INT32: return "I4";
+  case pcl::PCLPointField::UINT32: return "U4";
+  case pcl::PCLPointField::FLOAT32: return "F4";
+  case pcl::PCLPointField::FLOAT64: return "F8";
+  default: return "unknown";
+  }
+}
+
+} // namespace detail
+
 /** \brief Append (or replace) scalar fields on a cloud, keeping every other input field.
  *
  * The result keeps the input's fields in their order, packed (padding bytes dropped), followed by
- * the new fields in the given order.
+ * the new fields in the given order, all of type `datatype`, COUNT 1.
  * \param[in,out] cloud the cloud; on success it holds its old fields plus the new ones
  * \param[in] names F field names (e.g. "h0", "h1", "area"); a name that already exists is replaced
- * \param[in] values N x F matrix, row i = point i (N = width x height of the cloud)
- * \param[in] datatype pcl::PCLPointField::FLOAT32 or FLOAT64
+ * \param[in] values N x F matrix, row i = point i (N = width x height of the cloud). Doubles hold
+ *            every value of every PCD type exactly (32-bit integers included)
+ * \param[in] datatype any pcl::PCLPointField type: FLOAT32 (values rounded), FLOAT64, or an integer
+ *            type (INT8 ... UINT32), for which every value must be integral and in range (status
+ *            codes, counts); NaN does not fit an integer field
  * \param[out] error one-line reason on failure (cloud unchanged)
  */
 inline bool
@@ -557,8 +620,9 @@ appendFields(pcl::PCLPointCloud2& cloud,
              std::uint8_t datatype,
              std::string& error)
 {
-  if (datatype != pcl::PCLPointField::FLOAT32 && datatype != pcl::PCLPointField::FLOAT64) {
-    error = "appendFields: datatype must be FLOAT32 or FLOAT64";
+  const std::size_t sz = datatypeSize(datatype);
+  if (sz == 0) {
+    error = "appendFields: unknown datatype " + std::to_string(datatype);
     return false;
   }
   const std::uint64_t n = pointCount(cloud);
@@ -586,7 +650,6 @@ appendFields(pcl::PCLPointCloud2& cloud,
   // the new fields. Done here rather than with pcl::concatenateFields, which puts the second
   // cloud's fields first (new fields before x, y, z in the PCD header and in pcl_viewer's keys)
   // and keeps an old field when its type differs from the new one.
-  const std::size_t sz = datatypeSize(datatype);
   pcl::PCLPointCloud2 out;
   out.header = cloud.header;
   out.width = cloud.width;
@@ -625,13 +688,13 @@ appendFields(pcl::PCLPointCloud2& cloud,
     }
     for (std::size_t k = 0; k < names.size(); ++k) {
       const double v = values(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k));
-      std::uint8_t* p = dst + first_new + k * sz;
-      if (datatype == pcl::PCLPointField::FLOAT32) {
-        const float f = static_cast<float>(v);
-        std::memcpy(p, &f, 4);
+      if (!detail::storeAs(datatype, v, dst + first_new + k * sz)) {
+        std::ostringstream os;
+        os << "appendFields: value " << v << " of field '" << names[k] << "' at point " << i << " does not fit type "
+           << detail::datatypeName(datatype);
+        error = os.str();
+        return false;
       }
-      else
-        std::memcpy(p, &v, 8);
     }
   }
   cloud = std::move(out);
@@ -872,6 +935,47 @@ sameFile(const std::string& a, const std::string& b)
   return ca == cb;
 }
 
+/** \brief Whether `out` can be written: not one of `inputs` (same inode or canonical path), not
+ *  a directory, its directory exists, is a directory and is writable. The tools call it for every
+ *  output before any work, so that a long computation is not wasted on an output that cannot be
+ *  written; saveCloudAtomic() and writeFileAtomic() call it again when they write.
+ * \param[out] error one-line reason, starting with the output path */
+inline bool
+checkOutputPath(const std::string& out, const std::vector<std::string>& inputs, std::string& error)
+{
+  namespace fs = std::filesystem;
+  if (out.empty()) {
+    error = "empty output path";
+    return false;
+  }
+  for (const auto& in : inputs)
+    if (sameFile(out, in)) {
+      error = out + ": output is the same file as input " + in + "; refusing to overwrite the input";
+      return false;
+    }
+  std::error_code ec;
+  if (fs::is_directory(out, ec)) {
+    error = out + ": output is an existing directory";
+    return false;
+  }
+  fs::path dir = fs::path(out).parent_path();
+  if (dir.empty())
+    dir = ".";
+  if (!fs::exists(dir, ec)) {
+    error = out + ": output directory " + dir.string() + " does not exist";
+    return false;
+  }
+  if (!fs::is_directory(dir, ec)) {
+    error = out + ": " + dir.string() + " is not a directory";
+    return false;
+  }
+  if (::access(dir.c_str(), W_OK) != 0) {
+    error = out + ": cannot write to directory " + dir.string() + " (" + errnoText(errno) + ")";
+    return false;
+  }
+  return true;
+}
+
 namespace detail {
 
 /** \brief Validate an output path and create a temporary file beside it. */
@@ -882,31 +986,11 @@ makeTemporaryBeside(const std::string& path,
                     std::string& error)
 {
   namespace fs = std::filesystem;
-  if (path.empty()) {
-    error = "empty output path";
+  if (!checkOutputPath(path, inputs, error))
     return false;
-  }
-  for (const auto& in : inputs)
-    if (sameFile(path, in)) {
-      error = path + ": output is the same file as input " + in + "; refusing to overwrite the input";
-      return false;
-    }
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) {
-    error = path + ": output is an existing directory";
-    return false;
-  }
   fs::path dir = fs::path(path).parent_path();
   if (dir.empty())
     dir = ".";
-  if (!fs::exists(dir, ec)) {
-    error = path + ": output directory " + dir.string() + " does not exist";
-    return false;
-  }
-  if (!fs::is_directory(dir, ec)) {
-    error = path + ": " + dir.string() + " is not a directory";
-    return false;
-  }
   // Same directory as the destination, so rename() is atomic (same file system). Hidden name so
   // that a crashed run's leftover does not look like an output.
   std::string tmpl = (dir / ("." + fs::path(path).filename().string() + ".tmpXXXXXX")).string();
@@ -1230,6 +1314,202 @@ private:
   pcl::console::TicToc tic_;
   double total_ = 0.0;
 };
+
+/** \brief "name: 1.234 s" on stderr (the StageTimer format) for a stage timed inside the library
+ *  (seconds measured there, e.g. PointLaplacian::getStageSeconds()); nothing when quiet. */
+inline void
+printStage(bool quiet, const char* name, double seconds)
+{
+  if (quiet)
+    return;
+  std::fprintf(stderr, "%s: %.3f s\n", name, seconds);
+  std::fflush(stderr);
+}
+
+// ------------------------------------------------------------------------------------------------
+// Points
+// ------------------------------------------------------------------------------------------------
+
+/** \brief Cloud indices of the finite columns of a 3 x N matrix, ascending: the rows of every
+ *  operator and basis the library builds for that cloud (PointLaplacian's point_indices). */
+inline std::vector<int>
+finiteRows(const Eigen::Matrix3Xd& points)
+{
+  std::vector<int> rows;
+  rows.reserve(static_cast<std::size_t>(points.cols()));
+  for (Eigen::Index i = 0; i < points.cols(); ++i)
+    if (points.col(i).allFinite())
+      rows.push_back(static_cast<int>(i));
+  return rows;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Operator options (-operator, -t, -delta, -t_factor, -estimate_normals, -threads) and building
+// the operator of a PCD cloud: shared by pcl_pbmh_laplacian, pcl_pbmh_harmonics and the tools that
+// compute a basis on the fly (basis_source.h)
+// ------------------------------------------------------------------------------------------------
+
+/// 1 GiB in bytes (-memory_limit is given in GiB).
+constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
+/// Default of -memory_limit: this fraction of the physical memory.
+constexpr double kDefaultMemoryFraction = 0.8;
+
+/** \brief Physical memory in bytes (0 if unknown). */
+inline double
+physicalMemoryBytes()
+{
+  const long pages = ::sysconf(_SC_PHYS_PAGES);
+  const long page_size = ::sysconf(_SC_PAGESIZE);
+  if (pages <= 0 || page_size <= 0)
+    return 0.0;
+  return static_cast<double>(pages) * static_cast<double>(page_size);
+}
+
+/** \brief The operator a tool builds, as given on its command line. */
+struct OperatorChoice
+{
+  OperatorType type = OperatorType::kPbmhb;
+  bool explicit_t = false; ///< -t given: t (squared input units) and delta (input units, 0 = default)
+  double t = 0.0, delta = 0.0;
+  bool relative = false; ///< -t_factor given: t = t_factor h^2
+  double t_factor = 0.5;
+  bool estimate_normals = false; ///< -estimate_normals: ignore the input's normals
+  unsigned int threads = 0;      ///< -threads, 0 = all cores
+};
+
+/** \brief The operator options that take a value (for checkOptions / positionalArguments). */
+inline std::vector<std::string>
+operatorValueOptions()
+{
+  return {"-operator", "-t", "-delta", "-t_factor", "-threads"};
+}
+
+/** \brief Parse -operator, -t, -delta, -t_factor, -estimate_normals and -threads strictly.
+ * \param[in] symmetric_only refuse -operator belkin (not symmetric: no orthonormal eigenbasis),
+ *            for the tools that compute a basis
+ * \param[out] error one-line reason */
+inline bool
+parseOperatorChoice(int argc, char** argv, bool symmetric_only, OperatorChoice& c, std::string& error)
+{
+  c.estimate_normals = pcl::console::find_switch(argc, argv, "-estimate_normals");
+  std::string op_name;
+  if (parseString(argc, argv, "-operator", op_name) == ParseResult::kOk) {
+    if (!parseOperatorType(op_name, c.type)) {
+      error = "option -operator: '" + op_name + "' is not one of pbmhb, " + (symmetric_only ? "" : "belkin, ") +
+              "belkin_sym, graph, kirchhoff, tutte";
+      return false;
+    }
+    if (symmetric_only && c.type == OperatorType::kBelkin) {
+      error = "option -operator: belkin (L_P^t) is not symmetric, its eigenvectors are no orthonormal basis; "
+              "use belkin_sym";
+      return false;
+    }
+  }
+  const ParseResult t_given = parseDouble(argc, argv, "-t", c.t, 1e-300, 1e300, error);
+  if (t_given == ParseResult::kError)
+    return false;
+  const ParseResult delta_given = parseDouble(argc, argv, "-delta", c.delta, 1e-300, 1e300, error);
+  if (delta_given == ParseResult::kError)
+    return false;
+  const ParseResult factor_given = parseDouble(argc, argv, "-t_factor", c.t_factor, 1e-6, 1e6, error);
+  if (factor_given == ParseResult::kError)
+    return false;
+  if (delta_given == ParseResult::kOk && t_given != ParseResult::kOk) {
+    error = "option -delta needs -t (an explicit heat time)";
+    return false;
+  }
+  if (factor_given == ParseResult::kOk && t_given == ParseResult::kOk) {
+    error = "options -t and -t_factor exclude each other";
+    return false;
+  }
+  c.explicit_t = t_given == ParseResult::kOk;
+  c.relative = factor_given == ParseResult::kOk;
+  std::int64_t threads = 0;
+  if (parseInt64(argc, argv, "-threads", threads, 0, 4096, error) == ParseResult::kError)
+    return false;
+  c.threads = static_cast<unsigned int>(threads);
+  return true;
+}
+
+/** \brief An operator built by buildOperator(), with what the tools report about it. */
+struct BuiltOperator
+{
+  LaplaceOperator op;                                 ///< rows: the finite points, in cloud order
+  HeatTimeSelection selection;                        ///< how the automatic rule chose t
+  std::array<double, 3> seconds{};                    ///< areas, parameters, assembly (wall clock)
+  std::array<std::size_t, kCellStatusCount> status{}; ///< cell status counts of the area estimation
+  bool used_input_normals = false;                    ///< false: PCA normals were estimated
+};
+
+namespace detail {
+
+template <typename PointT, typename NormalT>
+bool
+buildOperatorWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
+                  const typename pcl::PointCloud<NormalT>::Ptr& normals, const OperatorChoice& c, BuiltOperator& out,
+                  std::string& error)
+{
+  PointLaplacian<PointT, NormalT> laplacian;
+  laplacian.setInputCloud(cloud);
+  if (normals)
+    laplacian.setInputNormals(normals);
+  laplacian.setOperatorType(c.type);
+  if (c.explicit_t)
+    laplacian.setHeatTime(c.t, c.delta);
+  else if (c.relative)
+    laplacian.setRelativeHeatTime(c.t_factor);
+  laplacian.setNumberOfThreads(c.threads);
+  bool ok = false;
+  {
+    // The library's own messages would precede ours; the reason comes back in getLastError().
+    ScopedVerbosity silence(pcl::console::L_ALWAYS);
+    ok = laplacian.compute(out.op);
+  }
+  if (!ok) {
+    error = "cannot build the operator: " + laplacian.getLastError();
+    return false;
+  }
+  out.selection = laplacian.getHeatTimeSelection();
+  out.seconds = laplacian.getStageSeconds();
+  out.status = laplacian.getStatusCounts();
+  return true;
+}
+
+} // namespace detail
+
+/** \brief Build the operator of a loaded cloud with PointLaplacian: the input's normals define the
+ *  tangent planes when it has normal_x/y/z (unless c.estimate_normals), else PCA normals are
+ *  estimated. Prints the stage timings "areas (kNN, normals, cells)", "parameters" and "assembly"
+ *  (unless quiet). Library messages are silenced: the one-line reason comes back in `error`. */
+inline bool
+buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, const OperatorChoice& c, bool quiet,
+              BuiltOperator& out, std::string& error)
+{
+  out.used_input_normals = hasNormals(cloud2) && !c.estimate_normals;
+  bool ok = false;
+  if (out.used_input_normals) {
+    pcl::PointCloud<pcl::PointNormal>::Ptr pn(new pcl::PointCloud<pcl::PointNormal>);
+    if (!toPointNormal(cloud2, *pn, error)) {
+      error = in_path + ": " + error;
+      return false;
+    }
+    ok = detail::buildOperatorWith<pcl::PointNormal, pcl::PointNormal>(pn, pn, c, out, error);
+  }
+  else {
+    pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
+    if (!toPointXYZ(cloud2, *xyz, error)) {
+      error = in_path + ": " + error;
+      return false;
+    }
+    ok = detail::buildOperatorWith<pcl::PointXYZ, pcl::Normal>(xyz, nullptr, c, out, error);
+  }
+  if (!ok)
+    return false;
+  printStage(quiet, "areas (kNN, normals, cells)", out.seconds[0]);
+  printStage(quiet, "parameters", out.seconds[1]);
+  printStage(quiet, "assembly", out.seconds[2]);
+  return true;
+}
 
 } // namespace tools
 } // namespace pcl_pbmh

@@ -1,0 +1,182 @@
+/*
+ * pcl_pbmh tools: where a tool's manifold harmonic basis comes from.
+ *
+ * pcl_pbmh_filter and pcl_pbmh_salient work on a basis of their input cloud: either a basis file
+ * written by `pcl_pbmh_harmonics -basis` (`-basis FILE`, validated against the cloud), or one
+ * computed on the fly with `-n N` and the operator options of pcl_pbmh_harmonics. This header is
+ * that one concept; pcl_pbmh_harmonics uses its pieces too (validating `-load_basis`, solving).
+ * What differs between the tools (their own options, the default n) stays in the tools and is
+ * passed in. Header-only, like tool_common.h.
+ */
+#pragma once
+
+#include "tool_common.h"
+
+#include <pcl_pbmh/harmonic_basis.h>
+#include <pcl_pbmh/manifold_harmonics.h>
+
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace pcl_pbmh {
+namespace tools {
+
+/** \brief Options of the on-the-fly computation, refused together with -basis FILE. */
+inline std::vector<std::string>
+basisComputeOptions()
+{
+  return {"-n", "-t", "-delta", "-t_factor", "-operator", "-threads", "-memory_limit", "-estimate_normals"};
+}
+
+/** \brief The value options of a basis source: -basis, -n, -memory_limit and the operator
+ *  options (the tool appends its own to these for checkOptions / positionalArguments). */
+inline std::vector<std::string>
+basisValueOptions()
+{
+  std::vector<std::string> v = {"-basis", "-n", "-memory_limit"};
+  const std::vector<std::string> op = operatorValueOptions();
+  v.insert(v.end(), op.begin(), op.end());
+  return v;
+}
+
+/** \brief The switches of a basis source (-estimate_normals). */
+inline std::vector<std::string>
+basisSwitches()
+{
+  return {"-estimate_normals"};
+}
+
+/** \brief Whether a saved basis belongs to a cloud: the cloud's size and one row per finite
+ *  point, in cloud order (what PointLaplacian builds). The file stores no geometry, so a
+ *  different cloud with the same size and the same finite points is not detected.
+ * \param[in] points 3 x N coordinates of the cloud (NaN columns: non-finite points)
+ * \param[out] error one-line reason naming both files */
+inline bool
+checkBasisMatchesCloud(const HarmonicBasis& basis, const std::string& basis_path, const std::string& cloud_path,
+                       const Eigen::Matrix3Xd& points, std::string& error)
+{
+  const std::int64_t n_cloud = points.cols();
+  if (basis.cloud_size != n_cloud) {
+    error = basis_path + ": the basis was computed for a cloud of " + std::to_string(basis.cloud_size) +
+            " points, " + cloud_path + " has " + std::to_string(n_cloud);
+    return false;
+  }
+  const std::vector<int> rows = finiteRows(points);
+  if (basis.point_indices != rows) {
+    error = basis_path + ": the basis rows (" + std::to_string(basis.point_indices.size()) +
+            ") are not the finite points of " + cloud_path + " (" + std::to_string(rows.size()) +
+            "): computed for another cloud";
+    return false;
+  }
+  return true;
+}
+
+/** \brief The eigen solve of a tool: the first n bases of an operator, with the stage timings
+ *  "eigen factorisation" and "eigen iterations" (and progress of the iterations) on stderr
+ *  unless quiet. Library messages are silenced.
+ * \param[in] memory_gib refuse a solve estimated above this many GiB (0 = no limit)
+ * \param[out] stats the solver's statistics (seconds, shift, ...)
+ * \param[out] error one-line reason, "cannot compute the basis: ..." */
+inline bool
+solveBasis(const LaplaceOperator& op, std::int64_t n, EigenvalueEstimate reported, double memory_gib, bool quiet,
+           HarmonicBasis& basis, EigenSolverResult& stats, std::string& error)
+{
+  HarmonicsOptions options;
+  options.number_of_bases = static_cast<int>(n);
+  options.reported = reported;
+  options.solver.memory_limit_bytes = static_cast<std::size_t>(memory_gib * kGiB);
+  Progress progress("eigen iterations", 1.0, quiet, 1.0);
+  options.solver.progress = [](double fraction, const char* /*stage*/, void* user) {
+    static_cast<Progress*>(user)->update(fraction);
+  };
+  options.solver.progress_user = &progress;
+  bool ok = false;
+  {
+    ScopedVerbosity silence(pcl::console::L_ALWAYS); // the tools print their own component warning
+    ok = computeManifoldHarmonics(op, options, basis, error, &stats);
+  }
+  if (!ok) {
+    if (error.find("GiB") != std::string::npos)
+      error += " (-memory_limit to change the limit)";
+    error = "cannot compute the basis: " + error;
+    return false;
+  }
+  printStage(quiet, "eigen factorisation", stats.factorization_seconds);
+  printStage(quiet, "eigen iterations", stats.iteration_seconds);
+  return true;
+}
+
+/** \brief Where the basis comes from, as given on the command line. */
+struct BasisChoice
+{
+  std::string path;         ///< -basis FILE; empty = compute
+  std::int64_t n = 0;       ///< -n: number of bases to compute
+  OperatorChoice op;        ///< operator options (computing only)
+  double memory_gib = 0.0;  ///< -memory_limit in GiB (computing only; 0 = no limit)
+};
+
+/** \brief Parse -basis FILE, or -n N (default_n), -memory_limit and the operator options; the
+ *  compute options are refused with -basis. False with a one-line error. */
+inline bool
+parseBasisChoice(int argc, char** argv, std::int64_t default_n, BasisChoice& c, std::string& error)
+{
+  c.n = default_n;
+  if (parseString(argc, argv, "-basis", c.path) == ParseResult::kOk) {
+    for (const auto& o : basisComputeOptions())
+      if (pcl::console::find_switch(argc, argv, o.c_str())) {
+        error = "option " + o + " does not apply with -basis (the basis is read, not computed)";
+        return false;
+      }
+    return true;
+  }
+  if (parseInt64(argc, argv, "-n", c.n, 1, std::numeric_limits<int>::max(), error) == ParseResult::kError)
+    return false;
+  if (!parseOperatorChoice(argc, argv, true, c.op, error))
+    return false;
+  c.memory_gib = kDefaultMemoryFraction * physicalMemoryBytes() / kGiB;
+  return parseDouble(argc, argv, "-memory_limit", c.memory_gib, 0.0, 1e9, error) != ParseResult::kError;
+}
+
+/** \brief The basis of a loaded cloud: read from c.path and validated against the cloud, or
+ *  computed (the input's normals used when present). Prints the stage timings and, when the
+ *  cloud has several components, a warning (unless quiet).
+ * \param[in] cloud2 the cloud as loaded
+ * \param[in] points its x, y, z (toMatrix3Xd)
+ * \param[out] error one-line reason */
+inline bool
+obtainBasis(const pcl::PCLPointCloud2& cloud2, const Eigen::Matrix3Xd& points, const std::string& in_path,
+            const BasisChoice& c, bool quiet, HarmonicBasis& basis, std::string& error)
+{
+  if (!c.path.empty()) {
+    pcl::console::TicToc tic;
+    tic.tic();
+    if (!loadHarmonicBasis(c.path, basis, error))
+      return false;
+    if (!checkBasisMatchesCloud(basis, c.path, in_path, points, error))
+      return false;
+    printStage(quiet, "load basis", tic.toc() / 1000.0);
+    return true;
+  }
+  const std::size_t finite = finiteRows(points).size();
+  if (static_cast<std::size_t>(c.n) > finite) {
+    error = "option -n: " + std::to_string(c.n) + " bases asked, the cloud has only " + std::to_string(finite) +
+            " finite points";
+    return false;
+  }
+  BuiltOperator built;
+  if (!buildOperator(cloud2, in_path, c.op, quiet, built, error))
+    return false;
+  EigenSolverResult stats;
+  if (!solveBasis(built.op, c.n, EigenvalueEstimate::kExtrapolated, c.memory_gib, quiet, basis, stats, error))
+    return false;
+  if (basis.component_count > 1 && !quiet)
+    pcl::console::print_warn("Warning: the cloud has %d disconnected components: the first %d eigenvalues are 0 "
+                             "(one constant per component)\n",
+                             basis.component_count, basis.component_count);
+  return true;
+}
+
+} // namespace tools
+} // namespace pcl_pbmh
