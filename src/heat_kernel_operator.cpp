@@ -433,7 +433,7 @@ LaplaceOperator
 assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
                            const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
                            const OperatorParameters& parameters,
-                           SheetCoupling coupling, unsigned int num_threads)
+                           SheetCoupling coupling, unsigned int num_threads, const ProgressCallback& progress)
 {
   const Eigen::Index N = points.cols();
   // Memory: S is written straight into its compressed arrays (one count pass, one fill pass over
@@ -450,6 +450,9 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   // in the grid (non-finite) keep only their (zero) diagonal.
   std::vector<Eigen::Index> column_size(N + 1, 1);
   column_size[0] = 0;
+  // Progress: each pass covers half (the fill pass does the same queries plus the weights).
+  detail::ParallelProgress count_progress(&progress, F, 0.0, 0.5);
+  detail::ParallelProgress fill_progress(&progress, F, 0.5, 1.0);
   detail::forEachCell(grid, threads, false, [&](detail::CellCandidates& c, int u) {
     thread_local HeatKernelPairs::Attributes a;
     pairs.gather(c, a);
@@ -462,7 +465,7 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
         count += pairs.coupled(c, a, si, i, k) ? 1 : 0;
       column_size[i + 1] = count;
     }
-  });
+  }, &count_progress);
   for (Eigen::Index i = 0; i < N; ++i)
     column_size[i + 1] += column_size[i];
   if (column_size[N] > static_cast<Eigen::Index>(std::numeric_limits<int>::max()))
@@ -522,7 +525,9 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       inner[diagonal] = i;
       values[diagonal] = sum;
     }
-  });
+  }, &fill_progress);
+  if (progress)
+    progress(1.0);
   op.mass = areas;
   op.sheet_noise = sheet_noise;
   op.parameters = parameters;

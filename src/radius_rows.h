@@ -6,6 +6,8 @@
  */
 #pragma once
 
+#include <pcl_pbmh/progress.h>
+
 #include <Eigen/Core>
 
 #include <array>
@@ -144,12 +146,16 @@ struct CellCandidates
 
 /** \brief Run fn(candidates, u) for every occupied cell u, in parallel (dynamic schedule), with
  *  the cell's candidates gathered. fn must only write data owned by the rows of cell u; it must
- *  not throw. The work of every row is the same whatever the thread count. */
+ *  not throw. The work of every row is the same whatever the thread count.
+ * \param[in] progress optional (null: nothing counted): after each cell its number of points is
+ *            added and the master thread reports (ParallelProgress, total = finite points) */
 template <typename Fn>
 void
-forEachCell(const RadiusGrid& grid, int threads, bool by_index, Fn&& fn)
+forEachCell(const RadiusGrid& grid, int threads, bool by_index, Fn&& fn, ParallelProgress* progress = nullptr)
 {
   const int cells = grid.cellCount();
+  if (progress != nullptr && !progress->active())
+    progress = nullptr;
 #pragma omp parallel num_threads(threads)
   {
     CellCandidates candidates;
@@ -157,6 +163,10 @@ forEachCell(const RadiusGrid& grid, int threads, bool by_index, Fn&& fn)
     for (int u = 0; u < cells; ++u) {
       candidates.gather(grid, u, by_index);
       fn(candidates, u);
+      if (progress != nullptr) {
+        progress->add(grid.cellEnd(u) - grid.cellBegin(u));
+        progress->reportIfMaster();
+      }
     }
   }
 }

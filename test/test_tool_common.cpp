@@ -8,11 +8,14 @@
 
 #include <pcl/io/pcd_io.h>
 
+#include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -560,6 +563,7 @@ TEST(ToolCommonOptions, StrictParsing)
 
 TEST(ToolCommonProgress, QuietPrintsNothingAndTimerSums)
 {
+  detail::progressConsole().tty = false; // captured stderr is a file, whatever runs the test
   testing::internal::CaptureStderr();
   {
     Progress p("stage", 10, true);
@@ -581,6 +585,52 @@ TEST(ToolCommonProgress, QuietPrintsNothingAndTimerSums)
     t.stop();
   }
   const std::string out = testing::internal::GetCapturedStderr();
-  EXPECT_NE(out.find("[stage] 100% "), std::string::npos) << out;
+  EXPECT_NE(out.find("] stage 100 %  "), std::string::npos) << out;
   EXPECT_NE(out.find("load: "), std::string::npos) << out;
+}
+
+TEST(ToolCommonProgress, StageProgressShowsLongAndAnnouncedStagesOnly)
+{
+  // stderr is a file here (not a terminal): whole lines "[tool] stage  43 %  1.2 s".
+  detail::progressConsole().tty = false;
+  testing::internal::CaptureStderr();
+  {
+    StageProgress display(false);
+    for (int i = 0; i <= 10; ++i)
+      display.report("areas", i / 10.0); // fast: no line within the interval, none at its end
+    display.announce("eigen factorisation"); // no progress of its own: 0 % now ...
+    display.report("eigen iterations", 0.0); // ... and 100 % when the next stage starts
+    display.report("eigen iterations", 1.0);
+  }
+  std::string out = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(out.find("areas"), std::string::npos) << out;
+  EXPECT_NE(out.find("] eigen factorisation   0 %  0.0 s\n"), std::string::npos) << out;
+  const std::size_t end = out.find("] eigen factorisation 100 %  ");
+  EXPECT_NE(end, std::string::npos) << out;
+  EXPECT_EQ(out.find("eigen iterations"), std::string::npos) << out;
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 2) << out;
+
+  // A stage slower than the interval prints lines while it runs and a final 100 % line.
+  testing::internal::CaptureStderr();
+  {
+    Progress p("assembly", 4.0, false, 0.01);
+    for (int i = 1; i <= 4; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(15));
+      p.update(i - 0.5);
+    }
+    p.finish(true);
+  }
+  out = testing::internal::GetCapturedStderr();
+  EXPECT_GE(std::count(out.begin(), out.end(), '\n'), 3) << out;
+  EXPECT_NE(out.find("] assembly  88 %  "), std::string::npos) << out;
+  EXPECT_NE(out.find("] assembly 100 %  "), std::string::npos) << out;
+
+  // -quiet: nothing at all.
+  testing::internal::CaptureStderr();
+  {
+    StageProgress display(true);
+    display.announce("eigen factorisation");
+    display.report("eigen iterations", 0.5);
+  }
+  EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
 }

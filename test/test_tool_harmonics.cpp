@@ -1014,3 +1014,21 @@ TEST_F(HarmonicsTools, SalientFailurePaths)
   }
   EXPECT_EQ(entries(), (std::vector<std::string>{"b.pbmh", "h.pcd", "keep.pcd", "other.pcd", "s.pcd"}));
 }
+
+// =================================================================================================
+// Progress (issue 6)
+// =================================================================================================
+
+TEST_F(HarmonicsTools, ProgressOnStderrQuietSilencesItResultsUnchanged)
+{
+  // 2,000 points: above the solver's dense limit, so the factorisation is reported (start and
+  // end: CHOLMOD has no progress of its own). stderr is a file here: whole lines.
+  writeShape("s.pcd", pcl_pbmh::makeSphere(2000, pcl_pbmh::Sampling::kFibonacci), true);
+  ASSERT_EQ(run("pcl_pbmh_harmonics", q("s.pcd") + " " + q("loud.pcd") + " -n 10"), 0) << err_;
+  EXPECT_NE(err_.find("[pcl_pbmh_harmonics] eigen factorisation   0 %  0.0 s\n"), std::string::npos) << err_;
+  EXPECT_NE(err_.find("[pcl_pbmh_harmonics] eigen factorisation 100 %  "), std::string::npos) << err_;
+  EXPECT_LT(err_.find("eigen factorisation 100 %"), err_.find("eigen factorisation: ")) << err_;
+  ASSERT_EQ(run("pcl_pbmh_harmonics", q("s.pcd") + " " + q("quiet.pcd") + " -n 10 -quiet"), 0) << err_;
+  EXPECT_EQ(err_, "");
+  EXPECT_EQ(readBytes(file("loud.pcd")), readBytes(file("quiet.pcd")));
+}

@@ -73,9 +73,15 @@ checkBasisMatchesCloud(const HarmonicBasis& basis, const std::string& basis_path
   return true;
 }
 
-/** \brief The eigen solve of a tool: the first n bases of an operator, with the stage timings
- *  "eigen factorisation" and "eigen iterations" (and progress of the iterations) on stderr
- *  unless quiet. Library messages are silenced.
+/** \brief The eigen solve of a tool: the first n bases of an operator, with progress and the
+ *  stage timings "eigen factorisation" and "eigen iterations" on stderr unless quiet. Library
+ *  messages are silenced.
+ *
+ * Progress: the factorisation (CHOLMOD) reports nothing while it runs, so its start is shown as a
+ * 0 % line and its end as a 100 % line with its duration (the end is the solver's first report of
+ * the iterations); only for problems the solver factorises, i.e. above its dense limit (smaller
+ * ones are solved densely, in one step). The iterations report the fraction of converged pairs,
+ * band by band (EigenSolverOptions::progress).
  * \param[in] memory_gib refuse a solve estimated above this many GiB (0 = no limit)
  * \param[out] stats the solver's statistics (seconds, shift, ...)
  * \param[out] error one-line reason, "cannot compute the basis: ..." */
@@ -87,16 +93,19 @@ solveBasis(const LaplaceOperator& op, std::int64_t n, EigenvalueEstimate reporte
   options.number_of_bases = static_cast<int>(n);
   options.reported = reported;
   options.solver.memory_limit_bytes = static_cast<std::size_t>(memory_gib * kGiB);
-  Progress progress("eigen iterations", 1.0, quiet, 1.0);
-  options.solver.progress = [](double fraction, const char* /*stage*/, void* user) {
-    static_cast<Progress*>(user)->update(fraction);
+  StageProgress display(quiet);
+  options.solver.progress = [](double fraction, const char* stage, void* user) {
+    static_cast<StageProgress*>(user)->report(stage != nullptr ? stage : "eigen iterations", fraction);
   };
-  options.solver.progress_user = &progress;
+  options.solver.progress_user = &display;
+  if (op.size() > options.solver.dense_limit && 2 * n + 20 <= op.size())
+    display.announce("eigen factorisation");
   bool ok = false;
   {
     ScopedVerbosity silence(pcl::console::L_ALWAYS); // the tools print their own component warning
     ok = computeManifoldHarmonics(op, options, basis, error, &stats);
   }
+  display.finish();
   if (!ok) {
     if (error.find("GiB") != std::string::npos)
       error += " (-memory_limit to change the limit)";

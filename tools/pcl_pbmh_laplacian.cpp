@@ -218,12 +218,13 @@ main(int argc, char** argv)
 
   if (!stiffness_path.empty()) {
     timer.start("write stiffness");
-    Progress progress("write stiffness", static_cast<double>(std::max<Eigen::Index>(N, 1)), common.quiet, 1.0);
+    Progress progress("write stiffness", static_cast<double>(std::max<Eigen::Index>(N, 1)), common.quiet);
     const std::string comment = describe(op, "stiffness S", in_path);
     if (!writeFileAtomic(stiffness_path,
                          [&](std::ostream& os) { return writeStiffness(os, op, comment, progress); }, in_path,
                          error))
       return fail(error);
+    progress.finish(true);
   }
   if (!mass_path.empty()) {
     timer.start("write mass");

@@ -167,6 +167,11 @@ main(int argc, char** argv)
   est.setNumberOfThreads(static_cast<unsigned>(o.threads));
   pcl::PointCloud<PointVoronoiArea> areas;
   {
+    StageProgress display(common.quiet); // kNN, normals and cells, from inside the loops
+    if (!common.quiet) {
+      display.report("areas", 0.0); // the stage's clock starts here (the kd-tree is built first)
+      est.setProgressCallback([&display](double fraction) { display.report("areas", fraction); });
+    }
     ScopedVerbosity keep_errors(pcl::console::L_ERROR);
     est.compute(areas);
   }

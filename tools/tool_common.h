@@ -42,6 +42,7 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <sstream>
 #include <string>
@@ -54,6 +55,44 @@
 
 namespace pcl_pbmh {
 namespace tools {
+
+// ------------------------------------------------------------------------------------------------
+// Progress console state (used by fail() and the progress lines below)
+// ------------------------------------------------------------------------------------------------
+
+namespace detail {
+
+/** \brief What the progress lines of one tool run share: the tool's name (the "[tool]" prefix,
+ *  set by parseCommonOptions from argv[0]), whether stderr is a terminal, and whether a
+ *  carriage-return progress line is open there (it must be ended before any other stderr text). */
+struct ProgressConsole
+{
+  std::string tool = "pcl_pbmh";
+  bool tty = ::isatty(::fileno(stderr)) == 1;
+  bool line_open = false;
+  std::mutex mutex;
+};
+
+inline ProgressConsole&
+progressConsole()
+{
+  static ProgressConsole console;
+  return console;
+}
+
+/** \brief End an open terminal progress line, so that what follows starts on its own line. */
+inline void
+closeProgressLine()
+{
+  ProgressConsole& c = progressConsole();
+  std::lock_guard<std::mutex> lock(c.mutex);
+  if (c.line_open) {
+    std::fputc('\n', stderr);
+    c.line_open = false;
+  }
+}
+
+} // namespace detail
 
 // ------------------------------------------------------------------------------------------------
 // Errors
@@ -82,6 +121,7 @@ fail(const std::string& message)
   // print_error obeys the verbosity level; an error must always reach the user.
   if (!pcl::console::isVerbosityLevelEnabled(pcl::console::L_ERROR))
     pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
+  detail::closeProgressLine(); // the error starts its own line, even after a terminal progress line
   pcl::console::print_error("Error: %s\n", oneLine(message).c_str());
   return 1;
 }
@@ -122,6 +162,8 @@ parseCommonOptions(int argc, char** argv)
            pcl::console::find_switch(argc, argv, "-help");
   o.quiet = pcl::console::find_switch(argc, argv, "-quiet");
   o.ascii = pcl::console::find_switch(argc, argv, "-ascii");
+  if (argc > 0 && argv[0] != nullptr)
+    detail::progressConsole().tool = std::filesystem::path(argv[0]).filename().string();
   if (o.quiet)
     pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
   return o;
@@ -1170,29 +1212,32 @@ writeFileAtomic(const std::string& path,
 // Progress and timing (stderr, so stdout stays free for data a tool may print)
 // ------------------------------------------------------------------------------------------------
 
-/** \brief Rate-limited progress of one long stage: "[stage] 37% 4.2 s" on stderr.
+
+/** \brief Rate-limited progress of one long stage on stderr: "[tool] stage  43 %  1.2 s".
  *
- * update() may be called from many threads and as often as wanted: it prints at most every
- * `interval_s` seconds (default 0.3 s, a few lines per second at most) and never blocks (a thread
- * that finds another one printing skips). Nothing is printed when quiet. Construct one per stage.
+ * On a terminal the line is rewritten in place (carriage return) at most every 0.25 s and ended
+ * by finish(); otherwise (a log file, a pipe) one line is written at most every second. The time
+ * is the stage's elapsed wall-clock time. update() may be called from many threads and as often
+ * as wanted: it never blocks (a thread that finds another one printing skips). Nothing is printed
+ * when quiet. Construct one per stage.
  */
 class Progress
 {
 public:
-  /** \param[in] stage name printed in brackets
+  /** \param[in] stage name printed after the tool's name
    *  \param[in] total the amount of work that is 100 % (> 0)
    *  \param[in] quiet print nothing
-   *  \param[in] interval_s minimal seconds between two lines */
-  Progress(std::string stage, double total, bool quiet, double interval_s = 0.3)
+   *  \param[in] interval_s minimal seconds between two prints; 0 = 0.25 s on a terminal, 1 s otherwise */
+  Progress(std::string stage, double total, bool quiet, double interval_s = 0.0)
   : stage_(std::move(stage))
   , total_(total > 0 ? total : 1.0)
   , quiet_(quiet)
-  , interval_(interval_s)
+  , interval_(interval_s > 0.0 ? interval_s : (detail::progressConsole().tty ? 0.25 : 1.0))
   , start_(Clock::now())
   , last_(start_)
   {}
 
-  /** \brief Report that `done` of `total` is finished. */
+  /** \brief Report that `done` of `total` is finished (printed if the interval has passed). */
   void
   update(double done)
   {
@@ -1205,18 +1250,35 @@ public:
     if (std::chrono::duration<double>(now - last_).count() < interval_)
       return;
     last_ = now;
-    print(done, now);
+    print(done, now, false);
   }
 
-  /** \brief Print the final 100 % line (once), unless quiet. */
+  /** \brief Print the current state now, whatever the interval (e.g. the 0 % line of a stage
+   *  that reports nothing until it ends, such as a factorisation). */
   void
-  finish()
+  show(double done = 0.0)
   {
-    if (quiet_ || finished_)
+    if (quiet_)
+      return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    last_ = Clock::now();
+    print(done, last_, false);
+  }
+
+  /** \brief Print the final 100 % line (once), unless quiet; with only_if_shown, only when a line
+   *  of this stage was printed before (a short stage then prints nothing at all). */
+  void
+  finish(bool only_if_shown = false)
+  {
+    if (quiet_ || finished_ || (only_if_shown && !shown_))
       return;
     std::lock_guard<std::mutex> lock(mutex_);
     finished_ = true;
-    print(total_, Clock::now());
+    // A log line at 100 % was already written: do not repeat it (a terminal line is rewritten
+    // once more, to end it).
+    if (only_if_shown && last_done_ >= total_ && !detail::progressConsole().tty)
+      return;
+    print(total_, Clock::now(), true);
   }
 
   /** \brief A callback for library code that reports a fraction in [0, 1]. */
@@ -1236,13 +1298,24 @@ public:
 private:
   using Clock = std::chrono::steady_clock;
   void
-  print(double done, Clock::time_point now)
+  print(double done, Clock::time_point now, bool last)
   {
     double pct = 100.0 * done / total_;
     pct = std::min(100.0, std::max(0.0, pct));
-    std::fprintf(stderr, "[%s] %.0f%% %.1f s\n", stage_.c_str(), pct,
-                 std::chrono::duration<double>(now - start_).count());
+    const double seconds = std::chrono::duration<double>(now - start_).count();
+    detail::ProgressConsole& c = detail::progressConsole();
+    std::lock_guard<std::mutex> lock(c.mutex);
+    if (c.tty) {
+      // Rewrite the line in place; erase what a longer previous line left (ANSI erase to end).
+      std::fprintf(stderr, "\r[%s] %s %3.0f %%  %.1f s\033[K%s", c.tool.c_str(), stage_.c_str(), pct, seconds,
+                   last ? "\n" : "");
+      c.line_open = !last;
+    }
+    else
+      std::fprintf(stderr, "[%s] %s %3.0f %%  %.1f s\n", c.tool.c_str(), stage_.c_str(), pct, seconds);
     std::fflush(stderr);
+    shown_ = true;
+    last_done_ = done;
   }
 
   std::string stage_;
@@ -1252,6 +1325,61 @@ private:
   Clock::time_point start_, last_;
   std::mutex mutex_;
   bool finished_ = false;
+  bool shown_ = false;
+  double last_done_ = 0.0;
+};
+
+/** \brief Progress of a library computation that reports (stage, fraction) pairs, stage after
+ *  stage (PointLaplacian, the eigen solver): one Progress per stage, a new stage name ends the
+ *  previous stage (its 100 % line when any of its lines was shown). Call from one thread (the
+ *  library reports on the calling thread). */
+class StageProgress
+{
+public:
+  explicit StageProgress(bool quiet) : quiet_(quiet) {}
+  StageProgress(const StageProgress&) = delete;
+  StageProgress&
+  operator=(const StageProgress&) = delete;
+  ~StageProgress() { finish(); }
+
+  /** \brief `fraction` in [0, 1] of stage `stage` is done. */
+  void
+  report(const std::string& stage, double fraction)
+  {
+    if (quiet_)
+      return;
+    if (!current_ || stage != stage_) {
+      finish();
+      stage_ = stage;
+      current_ = std::make_unique<Progress>(stage, 1.0, quiet_);
+    }
+    current_->update(fraction);
+  }
+
+  /** \brief Start stage `stage` with its 0 % line printed now: for a stage with no progress of its
+   *  own, so that its start and (with finish()) its end and duration are shown. */
+  void
+  announce(const std::string& stage)
+  {
+    if (quiet_)
+      return;
+    report(stage, 0.0);
+    current_->show(0.0);
+  }
+
+  /** \brief End the current stage: its 100 % line if any of its lines was shown. */
+  void
+  finish()
+  {
+    if (current_)
+      current_->finish(true);
+    current_.reset();
+  }
+
+private:
+  bool quiet_;
+  std::string stage_;
+  std::unique_ptr<Progress> current_;
 };
 
 /** \brief Times consecutive stages and prints "stage: 1.234 s" for each on stderr (unless quiet).
@@ -1294,6 +1422,7 @@ public:
     const double s = tic_.toc() / 1000.0;
     total_ += s;
     if (!quiet_) {
+      detail::closeProgressLine();
       std::fprintf(stderr, "%s: %.3f s\n", stage_.c_str(), s);
       std::fflush(stderr);
     }
@@ -1322,6 +1451,7 @@ printStage(bool quiet, const char* name, double seconds)
 {
   if (quiet)
     return;
+  detail::closeProgressLine();
   std::fprintf(stderr, "%s: %.3f s\n", name, seconds);
   std::fflush(stderr);
 }
@@ -1443,13 +1573,27 @@ struct BuiltOperator
 
 namespace detail {
 
+/// The stage names of PointLaplacian's progress as the tools print them (matching the timings).
+inline std::string
+operatorStageName(const char* stage)
+{
+  const std::string s = stage;
+  return s == "heat time" ? "parameters" : s;
+}
+
 template <typename PointT, typename NormalT>
 bool
 buildOperatorWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
-                  const typename pcl::PointCloud<NormalT>::Ptr& normals, const OperatorChoice& c, BuiltOperator& out,
-                  std::string& error)
+                  const typename pcl::PointCloud<NormalT>::Ptr& normals, const OperatorChoice& c, bool quiet,
+                  BuiltOperator& out, std::string& error)
 {
   PointLaplacian<PointT, NormalT> laplacian;
+  // Progress of the areas (kNN, normals, cells) and the assembly from inside their loops; none
+  // is counted with -quiet (an empty callback).
+  StageProgress display(quiet);
+  if (!quiet)
+    laplacian.setProgressCallback(
+        [&display](const char* stage, double fraction) { display.report(operatorStageName(stage), fraction); });
   laplacian.setInputCloud(cloud);
   if (normals)
     laplacian.setInputNormals(normals);
@@ -1465,6 +1609,7 @@ buildOperatorWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
     ScopedVerbosity silence(pcl::console::L_ALWAYS);
     ok = laplacian.compute(out.op);
   }
+  display.finish();
   if (!ok) {
     error = "cannot build the operator: " + laplacian.getLastError();
     return false;
@@ -1479,8 +1624,9 @@ buildOperatorWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
 
 /** \brief Build the operator of a loaded cloud with PointLaplacian: the input's normals define the
  *  tangent planes when it has normal_x/y/z (unless c.estimate_normals), else PCA normals are
- *  estimated. Prints the stage timings "areas (kNN, normals, cells)", "parameters" and "assembly"
- *  (unless quiet). Library messages are silenced: the one-line reason comes back in `error`. */
+ *  estimated. Prints progress lines of the areas and the assembly while they run (Progress,
+ *  StageProgress) and then the stage timings "areas (kNN, normals, cells)", "parameters" and
+ *  "assembly" (nothing of it when quiet). Library messages are silenced: the one-line reason comes back in `error`. */
 inline bool
 buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, const OperatorChoice& c, bool quiet,
               BuiltOperator& out, std::string& error)
@@ -1493,7 +1639,7 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
       error = in_path + ": " + error;
       return false;
     }
-    ok = detail::buildOperatorWith<pcl::PointNormal, pcl::PointNormal>(pn, pn, c, out, error);
+    ok = detail::buildOperatorWith<pcl::PointNormal, pcl::PointNormal>(pn, pn, c, quiet, out, error);
   }
   else {
     pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
@@ -1501,7 +1647,7 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
       error = in_path + ": " + error;
       return false;
     }
-    ok = detail::buildOperatorWith<pcl::PointXYZ, pcl::Normal>(xyz, nullptr, c, out, error);
+    ok = detail::buildOperatorWith<pcl::PointXYZ, pcl::Normal>(xyz, nullptr, c, quiet, out, error);
   }
   if (!ok)
     return false;

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <pcl_pbmh/laplace_operator.h>
+#include <pcl_pbmh/progress.h>
 
 #include <Eigen/Core>
 
@@ -120,12 +121,16 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
  * \param[in] parameters t, delta, ... (from selectHeatKernelParameters)
  * \param[in] coupling pair rule
  * \param[in] num_threads 0 = all cores; the result is bit-identical for any count
+ * \param[in] progress optional: the finished fraction, from inside the two parallel passes over the
+ *            grid cells (counting the nonzeros of every row: 0 to 0.5; filling them: 0.5 to 1), on
+ *            the calling thread, ending with 1 (see ProgressCallback); the result does not depend on it
  * \return the operator; S is bitwise symmetric with exact zero row sums up to round-off
  */
 LaplaceOperator
 assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
                            const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
                            const OperatorParameters& parameters,
-                           SheetCoupling coupling, unsigned int num_threads = 0);
+                           SheetCoupling coupling, unsigned int num_threads = 0,
+                           const ProgressCallback& progress = ProgressCallback());
 
 } // namespace pcl_pbmh

@@ -98,8 +98,13 @@ public:
   /** \brief Threads for every stage (0 = all cores); results do not depend on it. */
   void setNumberOfThreads(unsigned int threads) { threads_ = threads; }
 
-  /** \brief Called when a stage starts (fraction 0) and ends (fraction 1): "areas" (kNN, normals
-   *  and Voronoi cells), "heat time", "assembly". For progress displays; may be empty. */
+  /** \brief Progress of compute(), for progress displays; may be empty (the default: nothing is
+   *  counted). Called with (stage, fraction) when a stage starts (0) and ends (1): "areas" (kNN,
+   *  normals and Voronoi cells), "heat time", "assembly"; "areas" (unless setInputAreas()) and the
+   *  PB-MHB "assembly" also report fractions in between, from inside their parallel loops (see
+   *  VoronoiAreaEstimation::setProgressCallback, assembleHeatKernelOperator). Fractions of a stage
+   *  are non-decreasing; every call is made on the thread that called compute(). The result does
+   *  not depend on it. */
   void
   setProgressCallback(std::function<void(const char* stage, double fraction)> callback)
   {

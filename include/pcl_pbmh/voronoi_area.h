@@ -5,6 +5,7 @@
 #pragma once
 
 #include <pcl_pbmh/point_types.h>
+#include <pcl_pbmh/progress.h>
 #include <pcl_pbmh/tangent_voronoi_cell.h>
 
 #include <pcl/features/feature.h>
@@ -312,6 +313,10 @@ invalidCellPolicyName(InvalidCellPolicy p)
  * per-point result depends only on that point's neighbourhood and global quantities are reduced
  * in index order, so the output is bitwise identical for any thread count.
  *
+ * <b>Progress.</b> setProgressCallback() reports the finished fraction from inside the parallel
+ * loops (kNN, normals and cells: 0 to 90 %; recomputed duplicate clusters and invalid cells: the
+ * last 10 %), on the calling thread; results are identical with and without it.
+ *
  * Errors (empty input, size mismatches, bad parameters, a search surface) are reported with
  * PCL_ERROR; compute() then returns an empty output cloud. compute() never throws.
  *
@@ -430,6 +435,16 @@ public:
   setNumberOfThreads(unsigned int num_threads = 0)
   {
     num_threads_ = num_threads;
+  }
+
+  /** \brief Progress of compute(): fractions in [0, 1], non-decreasing, ending with 1, always on
+   *  the calling thread (see ProgressCallback). Pass 1 (kNN, normals and cells of every row) covers
+   *  0 to 0.9 in proportion to the rows done; the recomputation of duplicate clusters and of the
+   *  invalid cells the last 0.1. Empty (the default): nothing is counted. Results do not depend on it. */
+  void
+  setProgressCallback(ProgressCallback callback)
+  {
+    progress_ = std::move(callback);
   }
 
   // ----- results of the last compute() -----
@@ -560,6 +575,7 @@ private:
   TangentProjection projection_ = TangentProjection::kDistancePreserving;
   Eigen::Vector3d viewpoint_ = Eigen::Vector3d::Zero();
   unsigned int num_threads_ = 0;
+  ProgressCallback progress_;
 
   // Per-compute state.
   const detail::ExactKdTree* exact_tree_ = nullptr; ///< fast path when the search is ours

@@ -69,6 +69,8 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
       if (tree_)
         estimator.setSearchMethod(tree_);
       estimator.setNumberOfThreads(threads_);
+      if (progress_)
+        estimator.setProgressCallback([this](double fraction) { progress("areas", fraction); });
       AreaCloud::Ptr areas(new AreaCloud);
       estimator.compute(*areas);
       if (areas->size() != cloud_size)
@@ -142,8 +144,11 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
     if (type_ == OperatorType::kPbmhb) {
       // Assemble into a local and swap: Eigen 3.4's SparseMatrix has no move assignment, so
       // `op = assemble...` would copy S and briefly hold it twice.
-      LaplaceOperator built =
-          assembleHeatKernelOperator(points, normals, sheet_noise, areas, parameters, options_.coupling, threads_);
+      ProgressCallback assembly_progress;
+      if (progress_)
+        assembly_progress = [this](double fraction) { progress("assembly", fraction); };
+      LaplaceOperator built = assembleHeatKernelOperator(points, normals, sheet_noise, areas, parameters,
+                                                         options_.coupling, threads_, assembly_progress);
       op.stiffness.swap(built.stiffness);
       op.mass.swap(built.mass);
       op.sheet_noise.swap(built.sheet_noise);

@@ -513,6 +513,10 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computeFeature(PointCloudOu
       order.push_back(static_cast<int>(r));
   }
   const std::ptrdiff_t n_rows = static_cast<std::ptrdiff_t>(rows);
+  // Progress shares of the passes (see setProgressCallback); counting only with a callback.
+  constexpr double kPass1End = 0.9, kRedoEnd = 0.95;
+  detail::ParallelProgress pass1_progress(&progress_, static_cast<double>(n_rows), 0.0, kPass1End);
+  const bool track1 = pass1_progress.active();
 #pragma omp parallel num_threads(threads)
   {
     Scratch s;
@@ -524,6 +528,10 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computeFeature(PointCloudOu
     std::vector<std::pair<int, int>>& my_pairs = pairs[static_cast<std::size_t>(tid)];
 #pragma omp for schedule(dynamic, 256)
     for (std::ptrdiff_t t = 0; t < n_rows; ++t) {
+      if (track1) { // counts the rows started: the same total, no bookkeeping at every exit
+        pass1_progress.add(1);
+        pass1_progress.reportIfMaster();
+      }
       const int r = order[static_cast<std::size_t>(t)];
       const int i = (*indices_)[r];
       const PointInT& pt = cloud[i];
@@ -538,6 +546,9 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computeFeature(PointCloudOu
           my_pairs.emplace_back(std::min(i, j), std::max(i, j));
     }
   }
+
+  if (progress_)
+    progress_(kPass1End);
 
   // ---- Duplicate clusters: connected components of the "closer than tolerance" relation. ----
   std::vector<std::pair<int, int>> all_pairs;
@@ -594,12 +605,18 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computeFeature(PointCloudOu
       if (cluster_of_row[r] >= 0)
         redo.push_back(static_cast<int>(r));
     const std::ptrdiff_t n_redo = static_cast<std::ptrdiff_t>(redo.size());
+    detail::ParallelProgress redo_progress(&progress_, static_cast<double>(n_redo), kPass1End, kRedoEnd);
+    const bool track_redo = redo_progress.active();
 #pragma omp parallel num_threads(threads)
     {
       Scratch s;
       CellResult res;
 #pragma omp for schedule(dynamic, 16)
       for (std::ptrdiff_t t = 0; t < n_redo; ++t) {
+        if (track_redo) {
+          redo_progress.add(1);
+          redo_progress.reportIfMaster();
+        }
         const int r = redo[t];
         computePoint((*indices_)[r], &clusters[cluster_of_row[r]], 0.0, s, res);
         store(static_cast<std::size_t>(r), res);
@@ -627,6 +644,10 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computeFeature(PointCloudOu
   // ---- Pass 2: areas of invalid cells. Reads only valid rows' radii, writes only invalid rows'
   // areas: no race, thread-count independent. ----
   const std::ptrdiff_t n_invalid = static_cast<std::ptrdiff_t>(invalid.size());
+  if (progress_)
+    progress_(kRedoEnd);
+  detail::ParallelProgress pass2_progress(&progress_, static_cast<double>(n_invalid), kRedoEnd, 1.0);
+  const bool track2 = pass2_progress.active();
 #pragma omp parallel num_threads(threads)
   {
     Scratch s;
@@ -634,6 +655,10 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computeFeature(PointCloudOu
     std::vector<double> radii;
 #pragma omp for schedule(dynamic, 16)
     for (std::ptrdiff_t t = 0; t < n_invalid; ++t) {
+      if (track2) {
+        pass2_progress.add(1);
+        pass2_progress.reportIfMaster();
+      }
       const int r = invalid[t];
       const int i = (*indices_)[r];
       const CellStatus st = status[r];
@@ -699,6 +724,8 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computeFeature(PointCloudOu
   output.is_dense = dense;
   used_normals_->is_dense = dense;
   normals_estimated_ = !normals_ || recomputed_normal_count_ > 0;
+  if (progress_)
+    progress_(1.0);
 }
 
 } // namespace pcl_pbmh
