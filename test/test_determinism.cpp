@@ -14,6 +14,8 @@
 
 #include <omp.h>
 
+#include <dlfcn.h>
+
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -169,15 +171,32 @@ TEST(Determinism, PrintDigestForChildProcess)
   std::printf("DIGEST dense %016llx\n", static_cast<unsigned long long>(digest(defaultBasis(densePathCloud(), 12))));
 }
 
+// The environment that gives a child process the BLAS thread count of this one. OpenBLAS (Debian's
+// libblas.so.3 after scripts/install_deps.sh) takes its thread count from OPENBLAS_NUM_THREADS, else
+// OMP_NUM_THREADS, else the core count, and its blocked kernels round differently for 1 and 2
+// threads (docs/BENCHMARKS.md), which changes the CHOLMOD factor and so the sparse-path basis in the
+// last bits. That is a property of the BLAS, not of this library: pin it to this process's count.
+// Empty without OpenBLAS (the reference BLAS has no threads).
+std::string
+sameBlasThreadsEnvironment()
+{
+  using GetThreads = int (*)();
+  const auto get = reinterpret_cast<GetThreads>(::dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
+  return get ? "OPENBLAS_NUM_THREADS=" + std::to_string(get()) + " " : std::string();
+}
+
 // A fresh process (other addresses, ASLR, other heap layout) limited to one thread by the
-// environment (OMP_NUM_THREADS=1, as a user would) gives the very same bytes as this one.
+// environment (OMP_NUM_THREADS=1, as a user would) gives the very same bytes as this one, at the same
+// BLAS thread count (see above; before 2026-12-13 the child's OMP_NUM_THREADS=1 also cut OpenBLAS to
+// one thread and the sparse digests differed on every machine with two or more cores).
 TEST(Determinism, FreshProcessWithOneThreadGivesTheSameDigest)
 {
   char expected[256];
   std::snprintf(expected, sizeof(expected), "DIGEST sparse %016llx\nDIGEST dense %016llx\n",
                 static_cast<unsigned long long>(digest(defaultBasis(sparsePathCloud(), 12))),
                 static_cast<unsigned long long>(digest(defaultBasis(densePathCloud(), 12))));
-  const std::string command = "PCL_PBMH_PRINT_DIGEST=1 OMP_NUM_THREADS=1 /proc/" + std::to_string(::getpid()) +
+  const std::string command = "PCL_PBMH_PRINT_DIGEST=1 OMP_NUM_THREADS=1 " + sameBlasThreadsEnvironment() +
+                              "/proc/" + std::to_string(::getpid()) +
                               "/exe --gtest_filter=Determinism.PrintDigestForChildProcess 2>/dev/null";
   FILE* child = ::popen(command.c_str(), "r");
   ASSERT_NE(child, nullptr);
