@@ -834,7 +834,10 @@ TEST_F(VoronoiAreaTool, SphereWithEstimatedNormals)
 TEST_F(VoronoiAreaTool, InputNormalsAreKeptAndUsed)
 {
   pcl::PointCloud<pcl::PointNormal> c;
-  for (const auto& p : *fibonacciSphere(2000)) {
+  // The cloud in a named pointer: `for (... : *fibonacciSphere(2000))` iterated over the cloud of a
+  // temporary shared_ptr, destroyed before the loop ran (a heap-use-after-free that ASan reported).
+  const auto sphere = fibonacciSphere(2000);
+  for (const auto& p : *sphere) {
     pcl::PointNormal q;
     q.x = p.x;
     q.y = p.y;
