@@ -4,6 +4,7 @@
  *   bench_pipeline [--sizes 4000,100000,250000,1000000] [--sampling fibonacci,random] [--bases 100]
  *                  [--stages knn,areas,parameters,operator,basis,transform] [--threads T]
  *                  [--csv FILE] [--json FILE] [--no-extrapolate] [--factorization cholmod|eigen]
+ *                  [--method block|spectra] [--block-size B]
  *                  [--t-factor C] [--cutoff C] [--tolerance TOL] [--seed S] [--label TEXT]
  *
  * For every (size, sampling) a unit sphere is generated (pcl_pbmh::makeSphere; only x, y, z are
@@ -71,6 +72,8 @@ struct Options
   std::string csv, json, label;
   bool extrapolate = true;
   pcl_pbmh::Factorization factorization = pcl_pbmh::Factorization::kCholmodSupernodal;
+  pcl_pbmh::EigenMethod method = pcl_pbmh::EigenMethod::kBlockLanczos;
+  int block_size = 0; ///< 0: library default
   double t_factor = 0.0; ///< 0: automatic rule
   double cutoff = 0.0;   ///< 0: library default
   double tolerance = 0.0; ///< 0: library default
@@ -354,6 +357,8 @@ runStages(const Options& o, long size, pcl_pbmh::Sampling sampling, RunRecord& r
   options.number_of_bases = o.bases;
   options.extrapolate = o.extrapolate;
   options.solver.factorization = o.factorization;
+  options.solver.method = o.method;
+  options.solver.block_size = o.block_size;
   if (o.tolerance > 0.0)
     options.solver.tolerance = o.tolerance;
   pcl_pbmh::HarmonicBasis basis;
@@ -568,6 +573,7 @@ printUsage()
   std::printf("usage: bench_pipeline [--sizes N,N,..] [--sampling fibonacci,random] [--bases n]\n"
               "       [--stages knn,areas,parameters,operator,basis,transform] [--threads T]\n"
               "       [--csv FILE] [--json FILE] [--no-extrapolate] [--factorization cholmod|eigen]\n"
+              "       [--method block|spectra] [--block-size B]\n"
               "       [--t-factor C] [--cutoff C] [--tolerance TOL] [--seed S] [--label TEXT]\n");
 }
 
@@ -618,6 +624,19 @@ main(int argc, char** argv)
         return 2;
       }
     }
+    else if (arg == "--method") {
+      const std::string m = next();
+      if (m == "block")
+        o.method = pcl_pbmh::EigenMethod::kBlockLanczos;
+      else if (m == "spectra")
+        o.method = pcl_pbmh::EigenMethod::kSpectraLanczos;
+      else {
+        std::fprintf(stderr, "error: unknown method %s\n", m.c_str());
+        return 2;
+      }
+    }
+    else if (arg == "--block-size")
+      o.block_size = std::atoi(next().c_str());
     else if (arg == "--t-factor")
       o.t_factor = std::atof(next().c_str());
     else if (arg == "--cutoff")
@@ -670,9 +689,12 @@ main(int argc, char** argv)
               dirty.empty() ? "" : " (with local changes)");
   std::printf("# BLAS: %s, OPENBLAS_NUM_THREADS=%s\n", blas.c_str(),
               std::getenv("OPENBLAS_NUM_THREADS") ? std::getenv("OPENBLAS_NUM_THREADS") : "unset");
-  std::printf("# bases: %d, extrapolation: %s, factorization: %s, heat time: %s, cutoff: %s\n", o.bases,
-              o.extrapolate ? "on" : "off",
+  std::printf("# bases: %d, extrapolation: %s, factorization: %s, method: %s (block size %s), heat time: %s, "
+              "cutoff: %s\n",
+              o.bases, o.extrapolate ? "on" : "off",
               o.factorization == pcl_pbmh::Factorization::kCholmodSupernodal ? "cholmod" : "eigen",
+              o.method == pcl_pbmh::EigenMethod::kBlockLanczos ? "block" : "spectra",
+              o.block_size > 0 ? std::to_string(o.block_size).c_str() : "automatic",
               o.t_factor > 0.0 ? ("t = " + num(o.t_factor) + " h^2").c_str() : "automatic",
               o.cutoff > 0.0 ? num(o.cutoff).c_str() : "default");
   std::fflush(stdout);

@@ -3,6 +3,8 @@
  */
 #include <pcl_pbmh/generalized_eigensolver.h>
 
+#include "block_lanczos.h"
+
 #include <Eigen/CholmodSupport>
 #include <Eigen/Eigenvalues>
 #include <Eigen/SparseCholesky>
@@ -60,6 +62,8 @@ public:
   /// Factorise K = S - sigma M (lower triangle is read). Returns false on failure.
   virtual bool factorize(const SparseMatrix& K, std::string& error) = 0;
   virtual void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const = 0;
+  /// Many right-hand sides at once (one pass over the factor: BLAS 3 in CHOLMOD's supernodal solve).
+  virtual void solve(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const = 0;
   virtual std::size_t nonzeros() const = 0;
 };
 
@@ -85,6 +89,11 @@ public:
   }
   void
   solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const override
+  {
+    x = solver_.solve(b);
+  }
+  void
+  solve(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const override
   {
     x = solver_.solve(b);
   }
@@ -114,6 +123,11 @@ public:
   }
   void
   solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const override
+  {
+    x = solver_.solve(b);
+  }
+  void
+  solve(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const override
   {
     x = solver_.solve(b);
   }
@@ -166,6 +180,53 @@ private:
   mutable Eigen::VectorXd rhs_;
   mutable Eigen::VectorXd x_;
 };
+
+/// One band by block Lanczos on the deflated shift-invert operator A = P K^-1 P^T M, with
+/// P = I - L L^T M the M-orthogonal projector away from the locked vectors L (A is self-adjoint in
+/// the M inner product; its eigenvalues are theta = 1 / (lambda - sigma)). Outputs ascending lambda.
+bool
+solveBandBlockLanczos(const ShiftedFactor& factor, const Eigen::VectorXd& mass, const Eigen::MatrixXd& locked,
+                      double sigma, int nev, int ncv, int block_size, const EigenSolverOptions& options,
+                      int done, int total, int& operations, Eigen::VectorXd& values, Eigen::MatrixXd& vectors, std::string& error)
+{
+  const Eigen::MatrixXd mass_locked = locked.array().colwise() * mass.array();
+  detail::BlockOperator apply = [&](const Eigen::MatrixXd& X, Eigen::MatrixXd& Y) {
+    Eigen::MatrixXd U = mass.asDiagonal() * X;
+    if (locked.cols() > 0)
+      U.noalias() -= mass_locked * (locked.transpose() * U);
+    factor.solve(U, Y);
+    if (locked.cols() > 0)
+      Y.noalias() -= locked * (mass_locked.transpose() * Y);
+  };
+  detail::BlockLanczosOptions block;
+  block.nev = nev;
+  block.block_size = block_size;
+  block.max_dimension = ncv;
+  block.tolerance = options.tolerance;
+  block.max_restarts = options.max_iterations;
+  if (options.progress)
+    block.progress = [&options, done, total](int converged) {
+      options.progress(static_cast<double>(done + std::min(converged, total - done)) / total, "eigen iterations",
+                       options.progress_user);
+    };
+  detail::BlockLanczosResult result;
+  const bool ok = detail::blockLanczosLargest(apply, mass, block, result, error);
+  operations += result.applications;
+  if (!ok)
+    return false;
+  values.resize(nev);
+  for (int i = 0; i < nev; ++i)
+    values(i) = sigma + 1.0 / result.values(i);
+  vectors = std::move(result.vectors);
+  return true;
+}
+
+/// Block size of the block Lanczos when EigenSolverOptions::block_size is 0 (see the header).
+int
+automaticBlockSize(int nev)
+{
+  return std::max(4, std::min(16, nev / 12));
+}
 
 bool
 solveDense(const SparseMatrix& S, const Eigen::VectorXd& mass, int n, EigenSolverResult& result, std::string& error)
@@ -267,7 +328,14 @@ estimateEigenSolverBytes(Eigen::Index rows, Eigen::Index nonzeros, int n, const 
   else {
     const double band = std::min<double>(bases, options.band_size);
     const double nev = band + 6.0;
-    const double ncv = std::min<double>(N, 2.0 * nev + 20.0);
+    double ncv = std::min<double>(N, 2.0 * nev + 20.0);
+    if (options.method == EigenMethod::kBlockLanczos) {
+      // Block Lanczos: basis of max(ncv, nev + 4 b) columns, plus at a thick restart the kept
+      // Ritz vectors (fewer than the basis) and four N x b work blocks: counted as twice the basis.
+      const double b = options.block_size > 0 ? options.block_size : automaticBlockSize(static_cast<int>(nev));
+      ncv = std::min<double>(N, std::max(ncv, nev + 4.0 * b));
+      ncv = 2.0 * ncv + 4.0 * b - nev;
+    }
     // Last band: Krylov basis (ncv) and Ritz vectors (nev) beside the locked vectors, their
     // M-weighted copy in the deflated operator and the grown copy (3 n); the final N x n result
     // replaces those. Plus the shifted matrix and the factor (fill-in of a 2-manifold stencil,
@@ -371,22 +439,35 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
         error = "too many bases requested for this cloud size";
         return false;
       }
-      DeflatedShiftInvertOp op(*factor, mass, locked, result.operations);
-      Spectra::SymGEigsShiftSolver<DeflatedShiftInvertOp, DiagonalMassOp, Spectra::GEigsMode::ShiftInvert> eigs(
-          op, mass_op, nev, ncv, sigma);
-      eigs.init();
-      eigs.compute(Spectra::SortRule::LargestMagn, options.max_iterations, options.tolerance,
-                   Spectra::SortRule::SmallestAlge);
+      Eigen::VectorXd band_values;
+      Eigen::MatrixXd band_vectors;
       ++result.lanczos_runs;
-      if (eigs.info() != Spectra::CompInfo::Successful) {
-        std::ostringstream s;
-        s << "eigen solver did not converge (band " << result.lanczos_runs << ", " << nev << " pairs, " << ncv
-          << " Krylov vectors, " << options.max_iterations << " restarts)";
-        error = s.str();
-        return false;
+      const int block_size = options.block_size > 0 ? options.block_size : automaticBlockSize(nev);
+      // The block method needs room for the wanted pairs plus two blocks; where the cloud is too
+      // small for that, this band goes to Spectra.
+      const int dimension = static_cast<int>(std::min<Eigen::Index>(std::max(ncv, nev + 4 * block_size), N - have));
+      if (options.method == EigenMethod::kBlockLanczos && nev + 2 * block_size <= dimension) {
+        if (!solveBandBlockLanczos(*factor, mass, locked, sigma, nev, dimension, block_size, options, have, n,
+                                   result.operations, band_values, band_vectors, error))
+          return false;
       }
-      const Eigen::VectorXd band_values = eigs.eigenvalues();
-      const Eigen::MatrixXd band_vectors = eigs.eigenvectors();
+      else {
+        DeflatedShiftInvertOp op(*factor, mass, locked, result.operations);
+        Spectra::SymGEigsShiftSolver<DeflatedShiftInvertOp, DiagonalMassOp, Spectra::GEigsMode::ShiftInvert> eigs(
+            op, mass_op, nev, ncv, sigma);
+        eigs.init();
+        eigs.compute(Spectra::SortRule::LargestMagn, options.max_iterations, options.tolerance,
+                     Spectra::SortRule::SmallestAlge);
+        if (eigs.info() != Spectra::CompInfo::Successful) {
+          std::ostringstream s;
+          s << "eigen solver did not converge (band " << result.lanczos_runs << ", " << nev << " pairs, " << ncv
+            << " Krylov vectors, " << options.max_iterations << " restarts)";
+          error = s.str();
+          return false;
+        }
+        band_values = eigs.eigenvalues();
+        band_vectors = eigs.eigenvectors();
+      }
       // Keep all but the extra pairs of this band (the highest ones may belong to an incomplete
       // multiplet), unless this is the last band.
       int keep = std::min<int>(remaining, static_cast<int>(band_values.size()));

@@ -17,6 +17,16 @@ enum class Factorization {
   kEigenSimplicial,   ///< Eigen's SimplicialLDLT (no external dependency, slower fill-in handling)
 };
 
+/** \brief Iteration used on the shift-invert operator (S - sigma M)^-1 M. */
+enum class EigenMethod {
+  /// Thick-restart block Lanczos (our own, src/block_lanczos.cpp): solves with a block of
+  /// right-hand sides at once, which reads the factor once per block (BLAS 3) instead of once per
+  /// vector. Default: several times faster on large clouds (docs/BENCHMARKS.md).
+  kBlockLanczos,
+  /// Spectra::SymGEigsShiftSolver: restarted single-vector Lanczos, one solve per vector.
+  kSpectraLanczos,
+};
+
 /** \brief Default of EigenSolverOptions::memory_limit_bytes: 3/4 of the memory this process can
  *  get, i.e. of the physical memory (sysconf) or of the memory cgroup's limit if that is lower
  *  (containers; cgroup v2 memory.max, else v1 memory.limit_in_bytes). Computed once per process.
@@ -30,7 +40,13 @@ defaultMemoryLimitBytes();
 struct EigenSolverOptions
 {
   Factorization factorization = Factorization::kCholmodSupernodal;
-  /// Relative accuracy of the Ritz values (Spectra's tol).
+  EigenMethod method = EigenMethod::kBlockLanczos;
+  /// Right-hand sides per solve of the block Lanczos; 0 = automatic, clamp(nev / 12, 4, 16) with
+  /// nev the pairs of a band (band size + 6): 8 for 100 bases. Larger blocks make each column's
+  /// solve cheaper but need more columns to converge; measured best at 8-16 (docs/BENCHMARKS.md).
+  int block_size = 0;
+  /// Convergence: residual ||A x - theta x||_M of every wanted Ritz pair of the shift-invert
+  /// operator A below tolerance * theta (Spectra's criterion; the block Lanczos uses the same).
   double tolerance = 1e-10;
   /// Maximum restarts per band.
   int max_iterations = 1000;
@@ -53,7 +69,7 @@ struct EigenSolverResult
   Eigen::MatrixXd vectors;     ///< N x n, M-orthonormal, sign rule: largest |entry| positive
   double shift = 0.0;          ///< shift sigma used (< 0), 1 / squared input units
   int lanczos_runs = 0;        ///< number of shift-invert Lanczos runs (0: dense solve)
-  int operations = 0;          ///< number of solves with the factorisation
+  int operations = 0;          ///< right-hand sides solved with the factorisation (block solves count each column)
   double factorization_seconds = 0.0;
   double iteration_seconds = 0.0;
   std::size_t factor_nonzeros = 0;
@@ -61,12 +77,15 @@ struct EigenSolverResult
 
 /** \brief Smallest n eigenpairs of S h = lambda M h.
  *
- * Shift-invert Lanczos (Spectra::SymGEigsShiftSolver) on (S - sigma M)^-1 M with a strictly
- * negative shift sigma scaled to the problem: sigma = -0.01 * (mean diagonal of S / mean mass) /
- * N, a small fraction of the typical lowest eigenvalue, far from 0 (a shift of exactly 0 makes the
- * singular S "factorise" and returns silently wrong pairs). S - sigma M is then positive definite,
- * so a Cholesky factorisation applies. n larger than band_size is computed band by band: later
- * bands deflate the converged vectors (M-orthogonal projection), reusing the same factorisation.
+ * Shift-invert Lanczos on (S - sigma M)^-1 M with a strictly negative shift sigma scaled to the
+ * problem: sigma = -0.01 * (mean diagonal of S / mean mass) / N, a small fraction of the typical
+ * lowest eigenvalue, far from 0 (a shift of exactly 0 makes the singular S "factorise" and
+ * returns silently wrong pairs). S - sigma M is then positive definite, so a Cholesky
+ * factorisation applies. The iteration is options.method: our block Lanczos (default; blocks of
+ * right-hand sides per solve) or Spectra::SymGEigsShiftSolver; both stop when every wanted Ritz
+ * pair's residual is below options.tolerance times its Ritz value. n larger than band_size is
+ * computed band by band: later bands deflate the converged vectors (M-orthogonal projection),
+ * reusing the same factorisation.
  *
  * \param[in] stiffness S, N x N, symmetric positive semidefinite (only the full matrix is read)
  * \param[in] mass diagonal of M, N entries > 0
@@ -83,7 +102,8 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
 /** \brief Estimated peak bytes of solveSmallestEigenpairs() for N rows, nnz stored entries of S
  *  and n eigenpairs, including the N x n result (the dense basis). Dense path (N <= dense_limit,
  *  or 2 n + 20 > N): 8 (3 N^2 + N n). Shift-invert path: 8 N (ncv + nev + 3 n + 8) for the Krylov
- *  basis, Ritz vectors, locked vectors with their copies and the result, plus 12 bytes per entry
+ *  basis, Ritz vectors, locked vectors with their copies and the result (block Lanczos: ncv counts
+ *  its basis twice, for the restart, plus four work blocks), plus 12 bytes per entry
  *  of the shifted matrix and of a factor with 6x the fill-in of S (12x its lower triangle).
  *  Measured peak RSS increments stay below it (docs/RELIABILITY.md). */
 std::size_t

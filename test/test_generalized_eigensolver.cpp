@@ -1,0 +1,148 @@
+/*
+ * pcl_pbmh: the generalized eigen solver on problems with a known spectrum, and the block Lanczos
+ * against Spectra's Lanczos.
+ */
+#include <pcl_pbmh/generalized_eigensolver.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+using namespace pcl_pbmh;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+/// S = M^1/2 L M^1/2 with L the Laplacian of a path (Neumann ends) or of a cycle on N vertices, and
+/// a random diagonal M: the pencil (S, M) has the eigenvalues of L, known in closed form.
+void
+graphPencil(int N, bool cycle, Eigen::SparseMatrix<double>& S, Eigen::VectorXd& mass)
+{
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> uniform(0.5, 2.0);
+  mass.resize(N);
+  for (int i = 0; i < N; ++i)
+    mass(i) = uniform(rng);
+  std::vector<Eigen::Triplet<double>> t;
+  auto edge = [&](int i, int j) {
+    const double w = std::sqrt(mass(i) * mass(j));
+    t.emplace_back(i, j, -w);
+    t.emplace_back(j, i, -w);
+    t.emplace_back(i, i, mass(i));
+    t.emplace_back(j, j, mass(j));
+  };
+  for (int i = 0; i + 1 < N; ++i)
+    edge(i, i + 1);
+  if (cycle)
+    edge(N - 1, 0);
+  S.resize(N, N);
+  S.setFromTriplets(t.begin(), t.end());
+}
+
+EigenSolverOptions
+sparseOptions(EigenMethod method)
+{
+  EigenSolverOptions o;
+  o.method = method;
+  o.dense_limit = 10; // force the shift-invert path
+  return o;
+}
+
+double
+maxResidual(const Eigen::SparseMatrix<double>& S, const Eigen::VectorXd& mass, const EigenSolverResult& r)
+{
+  double worst = 0.0;
+  for (Eigen::Index i = 0; i < r.eigenvalues.size(); ++i) {
+    const Eigen::VectorXd h = r.vectors.col(i);
+    const Eigen::VectorXd res = S * h - r.eigenvalues(i) * mass.cwiseProduct(h);
+    worst = std::max(worst, std::sqrt(res.dot(mass.cwiseInverse().cwiseProduct(res))));
+  }
+  return worst;
+}
+
+} // namespace
+
+// Path graph: lambda_k = 2 - 2 cos(pi k / N), all simple.
+TEST(GeneralizedEigensolver, PathSpectrumIsExact)
+{
+  const int N = 3000, n = 40;
+  Eigen::SparseMatrix<double> S;
+  Eigen::VectorXd mass;
+  graphPencil(N, false, S, mass);
+  for (const EigenMethod method : {EigenMethod::kBlockLanczos, EigenMethod::kSpectraLanczos}) {
+    EigenSolverResult r;
+    std::string error;
+    ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, sparseOptions(method), r, error)) << error;
+    for (int k = 1; k < n; ++k) {
+      const double exact = 2.0 - 2.0 * std::cos(kPi * k / N);
+      EXPECT_NEAR(r.eigenvalues(k), exact, 1e-9 * exact) << "k = " << k;
+    }
+    EXPECT_LE(std::abs(r.eigenvalues(0)), 1e-12);
+    const Eigen::MatrixXd G = r.vectors.transpose() * mass.asDiagonal() * r.vectors;
+    EXPECT_LE((G - Eigen::MatrixXd::Identity(n, n)).cwiseAbs().maxCoeff(), 1e-10);
+    EXPECT_LE(maxResidual(S, mass, r), 1e-7 * r.eigenvalues(n - 1));
+  }
+}
+
+// Cycle graph: lambda_k = 2 - 2 cos(2 pi k / N), every non-zero value twice. Both copies of every
+// pair must be found (a block of several random vectors sees both).
+TEST(GeneralizedEigensolver, CycleFindsEveryCopyOfADoubleEigenvalue)
+{
+  const int N = 2000, n = 41; // 0 and 20 double pairs
+  Eigen::SparseMatrix<double> S;
+  Eigen::VectorXd mass;
+  graphPencil(N, true, S, mass);
+  EigenSolverOptions options = sparseOptions(EigenMethod::kBlockLanczos);
+  options.block_size = 4;
+  EigenSolverResult r;
+  std::string error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, options, r, error)) << error;
+  for (int k = 1; k <= 20; ++k) {
+    const double exact = 2.0 - 2.0 * std::cos(2.0 * kPi * k / N);
+    EXPECT_NEAR(r.eigenvalues(2 * k - 1), exact, 1e-9 * exact) << "k = " << k;
+    EXPECT_NEAR(r.eigenvalues(2 * k), exact, 1e-9 * exact) << "k = " << k;
+  }
+  EXPECT_GT(r.operations, 0);
+}
+
+// The block method and Spectra agree on a bands-and-deflation problem, and the block method
+// reproduces itself bit for bit.
+TEST(GeneralizedEigensolver, BlockLanczosMatchesSpectraWithBands)
+{
+  const int N = 4000, n = 60;
+  Eigen::SparseMatrix<double> S;
+  Eigen::VectorXd mass;
+  graphPencil(N, false, S, mass);
+  EigenSolverOptions block = sparseOptions(EigenMethod::kBlockLanczos);
+  EigenSolverOptions spectra = sparseOptions(EigenMethod::kSpectraLanczos);
+  block.band_size = spectra.band_size = 25;
+  EigenSolverResult a, b, c;
+  std::string error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, block, a, error)) << error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, spectra, b, error)) << error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, block, c, error)) << error;
+  EXPECT_GE(a.lanczos_runs, 2); // bands of 25 (+6 extra pairs kept when they are complete)
+  EXPECT_LE((a.eigenvalues - b.eigenvalues).cwiseAbs().maxCoeff(), 1e-9 * a.eigenvalues(n - 1));
+  // simple eigenvalues: the same vectors (both follow the sign rule)
+  EXPECT_LE((a.vectors - b.vectors).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_TRUE(a.eigenvalues == c.eigenvalues);
+  EXPECT_TRUE(a.vectors == c.vectors);
+}
+
+// No convergence within the allowed restarts is an error with a reason, not a wrong result.
+TEST(GeneralizedEigensolver, NonConvergenceIsAnError)
+{
+  Eigen::SparseMatrix<double> S;
+  Eigen::VectorXd mass;
+  graphPencil(3000, false, S, mass);
+  EigenSolverOptions options = sparseOptions(EigenMethod::kBlockLanczos);
+  options.max_iterations = 0;
+  options.tolerance = 1e-15;
+  EigenSolverResult r;
+  std::string error;
+  EXPECT_FALSE(solveSmallestEigenpairs(S, mass, 80, options, r, error));
+  EXPECT_NE(error.find("did not converge"), std::string::npos) << error;
+}
