@@ -142,3 +142,13 @@ if(PCL_PBMH_BUILD_TESTS)
   enable_testing()
   add_subdirectory(test)
 endif()
+
+# A subset of the targets as one target, for scripts/sanitize.sh --ci: `cmake --build --target a b`
+# builds a, then b (CMake's top-level Makefile is .NOTPARALLEL, so one job per test executable),
+# while the dependencies of a single target build in parallel.
+set(PCL_PBMH_SUBSET_TARGETS "" CACHE STRING
+    "Targets built by the target pcl_pbmh_subset (empty: no such target)")
+if(PCL_PBMH_SUBSET_TARGETS)
+  add_custom_target(pcl_pbmh_subset)
+  add_dependencies(pcl_pbmh_subset ${PCL_PBMH_SUBSET_TARGETS})
+endif()
