@@ -39,6 +39,8 @@ set(PCL_PBMH_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=
 # The library, instrumented for coverage (fuzzer-no-link) and sanitizers. Static, so the fuzz
 # binary is self-contained.
 file(GLOB PCL_PBMH_SOURCES CONFIGURE_DEPENDS ${PCL_PBMH_ROOT}/src/*.cpp)
+# Not on the PCD -> harmonics path (filters, salient points, colour maps): not compiled here.
+list(FILTER PCL_PBMH_SOURCES EXCLUDE REGEX "/(colormap|salient_points|spectral_transform)\\.cpp$")
 add_library(pcl_pbmh_fuzzlib STATIC ${PCL_PBMH_SOURCES})
 target_include_directories(pcl_pbmh_fuzzlib PUBLIC ${PCL_PBMH_ROOT}/include)
 target_include_directories(pcl_pbmh_fuzzlib SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})

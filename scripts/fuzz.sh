@@ -6,11 +6,11 @@
 #        scripts/fuzz.sh --make-corpus      regenerate the seed corpus fuzz/corpus/ from code
 #
 # Steps: install clang and its runtime (libFuzzer, sanitizers) if missing; build fuzz/ with clang
-# (-fsanitize=fuzzer,address,undefined) in PCL_PBMH_FUZZ_BUILD_DIR (default build-fuzz); replay
-# the seed corpus once (must pass); fuzz with the seeds plus the corpus grown by earlier runs in
-# the build directory. Exit 0 when nothing was found; otherwise libFuzzer's non-zero code, the
-# crashing input saved under <build>/artifacts/ (turn it into a regression test, see
-# fuzz/README.md).
+# (-fsanitize=fuzzer,address,undefined) in PCL_PBMH_FUZZ_BUILD_DIR (default build-fuzz), only the
+# executable the mode needs; replay the seed corpus once (must pass); fuzz with the seeds plus the
+# corpus grown by earlier runs in the build directory. Exit 0 when nothing was found; otherwise
+# libFuzzer's non-zero code, the crashing input saved under <build>/artifacts/ (turn it into a
+# regression test, see fuzz/README.md).
 #
 # Environment: PCL_PBMH_FUZZ_BUILD_DIR, PCL_PBMH_JOBS (default nproc), PCL_PBMH_SKIP_DEPS=1,
 #              PCL_PBMH_FUZZ_ARGS (extra libFuzzer flags).
@@ -40,9 +40,15 @@ if [[ "${PCL_PBMH_SKIP_DEPS:-0}" != "1" ]]; then
   fi
 fi
 
+# Build only the executable the mode runs (the instrumented library is most of the build).
+case "${1:-}" in
+  --make-corpus) target=fuzz_make_corpus ;;
+  --replay) target=fuzz_pcd_harmonics_replay ;;
+  *) target=fuzz_pcd_harmonics ;;
+esac
 start=$(date +%s)
 cmake -S fuzz -B "${build_dir}" -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ >/dev/null
-cmake --build "${build_dir}" --parallel "${jobs}"
+cmake --build "${build_dir}" --parallel "${jobs}" --target "${target}"
 built=$(date +%s)
 
 export ASAN_OPTIONS="${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1}"
@@ -63,7 +69,11 @@ seconds="${1:-120}"
 [[ "${seconds}" =~ ^[0-9]+$ ]] || { echo "[fuzz] error: SECONDS must be a whole number, got '${seconds}'" >&2; exit 2; }
 
 echo "[fuzz] replay the seed corpus"
-"${build_dir}/fuzz_pcd_harmonics_replay" fuzz/corpus 2>&1 | tail -n 1
+# libFuzzer runs each file given as an argument once (no fuzzing) and fails on the first finding.
+seeds=(fuzz/corpus/*)
+"${build_dir}/fuzz_pcd_harmonics" "${seeds[@]}" >"${build_dir}/seed_replay.log" 2>&1 ||
+  { cat "${build_dir}/seed_replay.log" >&2; echo "[fuzz] a seed input fails" >&2; exit 1; }
+echo "[fuzz] replayed ${#seeds[@]} seeds"
 
 mkdir -p "${build_dir}/corpus" "${build_dir}/artifacts"
 echo "[fuzz] fuzz for ${seconds} s (build took $((built - start)) s)"
