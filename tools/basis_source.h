@@ -41,6 +41,15 @@ basisValueOptions()
   return v;
 }
 
+/** \brief A tool's own value options followed by basisValueOptions(). */
+inline std::vector<std::string>
+withBasisValueOptions(std::vector<std::string> own)
+{
+  const std::vector<std::string> basis = basisValueOptions();
+  own.insert(own.end(), basis.begin(), basis.end());
+  return own;
+}
+
 /** \brief The switches of a basis source (-estimate_normals). */
 inline std::vector<std::string>
 basisSwitches()

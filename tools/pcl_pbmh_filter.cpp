@@ -40,12 +40,7 @@ constexpr double kDefaultBoost = 1.0;
 constexpr int kDefaultRamp = 2;
 
 /// The tool's own value options, then those of the basis source (basis_source.h).
-const std::vector<std::string> kValueOptions = [] {
-  std::vector<std::string> v = {"-filter", "-keep", "-cutoff", "-band", "-boost", "-ramp"};
-  const std::vector<std::string> basis = basisValueOptions();
-  v.insert(v.end(), basis.begin(), basis.end());
-  return v;
-}();
+const std::vector<std::string> kValueOptions = withBasisValueOptions({"-filter", "-keep", "-cutoff", "-band", "-boost", "-ramp"});
 const std::vector<std::string> kSwitches = basisSwitches();
 
 void
@@ -126,20 +121,12 @@ setCoordinate(pcl::PCLPointCloud2& cloud, int field, const std::vector<int>& row
 int
 main(int argc, char** argv)
 {
-  const CommonOptions common = parseCommonOptions(argc, argv);
-  if (common.help) {
-    printHelp(argv[0]);
-    return 0;
-  }
+  CommonOptions common;
+  std::string in_path, out_path;
+  int exit_code = 0;
+  if (!startInOutTool(argc, argv, kValueOptions, kSwitches, &printHelp, common, in_path, out_path, exit_code))
+    return exit_code;
   std::string error;
-  if (!checkOptions(argc, argv, kValueOptions, kSwitches, error))
-    return fail(error);
-  const std::vector<std::string> pos = positionalArguments(argc, argv, kValueOptions);
-  if (pos.size() != 2)
-    return fail("expected IN.pcd OUT.pcd, got " + std::to_string(pos.size()) + " file argument(s) (see -h)");
-  const std::string in_path = pos[0], out_path = pos[1];
-  if (!hasPcdExtension(out_path))
-    return fail(out_path + ": the output must be a .pcd file");
 
   BasisChoice bc;
   if (!parseBasisChoice(argc, argv, kDefaultBases, bc, error))
@@ -174,11 +161,9 @@ main(int argc, char** argv)
   StageTimer timer(common.quiet);
   timer.start("load");
   pcl::PCLPointCloud2 cloud2;
-  if (!loadCloud(in_path, cloud2, error))
-    return fail(error);
   Eigen::Matrix3Xd points;
-  if (!toMatrix3Xd(cloud2, points, error))
-    return fail(in_path + ": " + error);
+  if (!loadCloudPoints(in_path, cloud2, points, error))
+    return fail(error);
   int xyz_field[3];
   const char* names[3] = {"x", "y", "z"};
   for (int a = 0; a < 3; ++a) {
@@ -187,8 +172,6 @@ main(int argc, char** argv)
     if (dt != pcl::PCLPointField::FLOAT32 && dt != pcl::PCLPointField::FLOAT64)
       return fail(in_path + ": field " + names[a] + " is not float or double; it cannot hold filtered coordinates");
   }
-  if (finiteRows(points).empty())
-    return fail(in_path + ": the cloud has no finite point");
   timer.stop();
 
   HarmonicBasis basis;

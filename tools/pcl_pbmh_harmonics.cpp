@@ -53,7 +53,6 @@ const std::vector<std::string> kComputeOnly = [] {
 void
 printHelp(const char* prog)
 {
-  const HeatKernelOptions d;
   print_info("Point-Based Manifold Harmonic Bases of a point cloud (Liu et al., TVCG 2012).\n\n");
   print_info("Usage: %s IN.pcd OUT.pcd [options]\n", prog);
   print_info("       %s IN.pcd OUT.pcd -load_basis FILE [-fields K|all] [-eigenvalues FILE]\n\n", prog);
@@ -80,14 +79,8 @@ printHelp(const char* prog)
   print_info("  -operator NAME      pbmhb | belkin_sym | graph | kirchhoff | tutte  [");
   print_value("pbmhb");
   print_info("]\n                      (belkin is not symmetric: it has no orthonormal basis)\n");
-  print_info("  -t T                explicit heat time, squared input units  [automatic, from the cloud]\n");
-  print_info("  -delta D            explicit kernel cutoff (with -t), input units  [");
-  print_value("%g", d.cutoff_factor);
-  print_info(" sqrt(t)]\n  -t_factor F         heat time relative to the sampling spacing: t = F h^2  [automatic]\n");
-  print_info("  -estimate_normals   ignore normals in the input and estimate them\n");
-  print_info("  -threads T          threads, 0 = all cores (results do not depend on it)  [");
-  print_value("0");
-  print_info("]\n  -memory_limit GB    refuse an eigen solve estimated above GB GiB, 0 = no limit  [");
+  printOperatorOptionsHelp();
+  print_info("  -memory_limit GB    refuse an eigen solve estimated above GB GiB, 0 = no limit  [");
   print_value("%.0f%% of physical memory", 100.0 * kDefaultMemoryFraction);
   print_info("]\n  -ascii              write ASCII PCD  [binary compressed]\n");
   print_info("  -quiet              print errors only\n");
@@ -139,20 +132,12 @@ writeEigenvalues(std::ostream& os, const HarmonicBasis& basis)
 int
 main(int argc, char** argv)
 {
-  const CommonOptions common = parseCommonOptions(argc, argv);
-  if (common.help) {
-    printHelp(argv[0]);
-    return 0;
-  }
+  CommonOptions common;
+  std::string in_path, out_path;
+  int exit_code = 0;
+  if (!startInOutTool(argc, argv, kValueOptions, kSwitches, &printHelp, common, in_path, out_path, exit_code))
+    return exit_code;
   std::string error;
-  if (!checkOptions(argc, argv, kValueOptions, kSwitches, error))
-    return fail(error);
-  const std::vector<std::string> pos = positionalArguments(argc, argv, kValueOptions);
-  if (pos.size() != 2)
-    return fail("expected IN.pcd OUT.pcd, got " + std::to_string(pos.size()) + " file argument(s) (see -h)");
-  const std::string in_path = pos[0], out_path = pos[1];
-  if (!hasPcdExtension(out_path))
-    return fail(out_path + ": the output must be a .pcd file");
 
   // ---- options ----
   std::string load_basis_path, basis_path, eigenvalues_path, fields_text, report_text = "extrapolated";
@@ -209,14 +194,10 @@ main(int argc, char** argv)
   StageTimer timer(common.quiet);
   timer.start("load");
   pcl::PCLPointCloud2 cloud2;
-  if (!loadCloud(in_path, cloud2, error))
-    return fail(error);
   Eigen::Matrix3Xd points;
-  if (!toMatrix3Xd(cloud2, points, error))
-    return fail(in_path + ": " + error);
+  if (!loadCloudPoints(in_path, cloud2, points, error))
+    return fail(error);
   const std::size_t finite_count = finiteRows(points).size();
-  if (finite_count == 0)
-    return fail(in_path + ": the cloud has no finite point");
 
   HarmonicBasis basis;
   BuiltOperator built;
@@ -299,14 +280,7 @@ main(int argc, char** argv)
       print_info("normals %s\n", used_input_normals ? "from the input" : "estimated (PCA)");
     print_info("operator ");
     print_value("%s", operatorTypeName(p.type));
-    print_info("  t ");
-    print_value("%.6g", p.t);
-    print_info("  delta ");
-    print_value("%.6g", p.delta);
-    print_info("  h ");
-    print_value("%.6g", p.spacing);
-    if (p.spacing > 0.0 && p.t > 0.0)
-      print_info("  (t = %.3g h^2, delta = %.3g sqrt(t))", p.t / (p.spacing * p.spacing), p.delta / std::sqrt(p.t));
+    printKernelParameters(p);
     print_info("\n");
     if (!load_mode) {
       print_info("nonzeros per row ");

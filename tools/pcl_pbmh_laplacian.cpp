@@ -37,7 +37,6 @@ const std::vector<std::string> kSwitches = {"-estimate_normals"};
 void
 printHelp(const char* prog)
 {
-  const HeatKernelOptions d;
   print_info("Discrete Laplace-Beltrami operator of a point cloud, L = -M^-1 S, as Matrix Market files.\n\n");
   print_info("Usage: %s IN.pcd [options]\n\n", prog);
   print_info("Rows and columns are the finite points of the cloud, in cloud order (non-finite points\n"
@@ -52,14 +51,9 @@ printHelp(const char* prog)
              "                      COUNT-1 field (x, z, h1, ...); NaN on non-finite points  [not written]\n");
   print_info("  -operator NAME      pbmhb | belkin | belkin_sym | graph | kirchhoff | tutte  [");
   print_value("pbmhb");
-  print_info("]\n  -t T                explicit heat time, squared input units  [automatic, from the cloud]\n");
-  print_info("  -delta D            explicit kernel cutoff (with -t), input units  [");
-  print_value("%g", d.cutoff_factor);
-  print_info(" sqrt(t)]\n  -t_factor F         heat time relative to the sampling spacing: t = F h^2  [automatic]\n");
-  print_info("  -estimate_normals   ignore normals in the input and estimate them\n");
-  print_info("  -threads T          threads, 0 = all cores (results do not depend on it)  [");
-  print_value("0");
-  print_info("]\n  -ascii              write the -apply PCD as ASCII  [binary compressed]\n");
+  print_info("]\n");
+  printOperatorOptionsHelp();
+  print_info("  -ascii              write the -apply PCD as ASCII  [binary compressed]\n");
   print_info("  -quiet              print errors only\n");
   print_info("  -h, --help          this help\n");
 }
@@ -257,14 +251,8 @@ main(int argc, char** argv)
     print_info(")  normals %s\n", used_input_normals ? "from the input" : "estimated (PCA)");
     print_info("operator ");
     print_value("%s", operatorTypeName(p.type));
-    print_info(" (%s)  t ", op.symmetric ? "symmetric" : "not symmetric");
-    print_value("%.6g", p.t);
-    print_info("  delta ");
-    print_value("%.6g", p.delta);
-    print_info("  h ");
-    print_value("%.6g", p.spacing);
-    if (p.spacing > 0.0 && p.t > 0.0)
-      print_info("  (t = %.3g h^2, delta = %.3g sqrt(t))", p.t / (p.spacing * p.spacing), p.delta / std::sqrt(p.t));
+    print_info(" (%s)", op.symmetric ? "symmetric" : "not symmetric");
+    printKernelParameters(p);
     print_info("\nnonzeros per row ");
     print_value("%.1f\n", static_cast<double>(op.stiffness.nonZeros()) / static_cast<double>(std::max<Eigen::Index>(N, 1)));
     if (outputs.empty())

@@ -40,12 +40,7 @@ constexpr std::int64_t kDefaultLast = 10;
 constexpr std::int64_t kDefaultBases = kDefaultLast + 1;
 
 /// The tool's own value options, then those of the basis source (basis_source.h).
-const std::vector<std::string> kValueOptions = [] {
-  std::vector<std::string> v = {"-first", "-last", "-radius", "-extremum", "-indices"};
-  const std::vector<std::string> basis = basisValueOptions();
-  v.insert(v.end(), basis.begin(), basis.end());
-  return v;
-}();
+const std::vector<std::string> kValueOptions = withBasisValueOptions({"-first", "-last", "-radius", "-extremum", "-indices"});
 const std::vector<std::string> kSwitches = basisSwitches();
 
 void
@@ -106,20 +101,12 @@ selectRows(const pcl::PCLPointCloud2& cloud, const std::vector<int>& indices)
 int
 main(int argc, char** argv)
 {
-  const CommonOptions common = parseCommonOptions(argc, argv);
-  if (common.help) {
-    printHelp(argv[0]);
-    return 0;
-  }
+  CommonOptions common;
+  std::string in_path, out_path;
+  int exit_code = 0;
+  if (!startInOutTool(argc, argv, kValueOptions, kSwitches, &printHelp, common, in_path, out_path, exit_code))
+    return exit_code;
   std::string error;
-  if (!checkOptions(argc, argv, kValueOptions, kSwitches, error))
-    return fail(error);
-  const std::vector<std::string> pos = positionalArguments(argc, argv, kValueOptions);
-  if (pos.size() != 2)
-    return fail("expected IN.pcd OUT.pcd, got " + std::to_string(pos.size()) + " file argument(s) (see -h)");
-  const std::string in_path = pos[0], out_path = pos[1];
-  if (!hasPcdExtension(out_path))
-    return fail(out_path + ": the output must be a .pcd file");
 
   std::int64_t first = 1, last = -1;
   if (parseInt64(argc, argv, "-first", first, 1, std::numeric_limits<int>::max() - 1, error) == ParseResult::kError ||
@@ -159,13 +146,9 @@ main(int argc, char** argv)
   StageTimer timer(common.quiet);
   timer.start("load");
   pcl::PCLPointCloud2 cloud2;
-  if (!loadCloud(in_path, cloud2, error))
-    return fail(error);
   Eigen::Matrix3Xd points;
-  if (!toMatrix3Xd(cloud2, points, error))
-    return fail(in_path + ": " + error);
-  if (finiteRows(points).empty())
-    return fail(in_path + ": the cloud has no finite point");
+  if (!loadCloudPoints(in_path, cloud2, points, error))
+    return fail(error);
   timer.stop();
 
   HarmonicBasis basis;

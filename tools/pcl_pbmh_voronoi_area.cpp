@@ -92,21 +92,12 @@ parsePolicy(const std::string& s, InvalidCellPolicy& p)
 int
 main(int argc, char** argv)
 {
-  const CommonOptions common = parseCommonOptions(argc, argv);
-  if (common.help) {
-    printHelp(argv[0]);
-    return 0;
-  }
+  CommonOptions common;
+  std::string in_path, out_path;
+  int exit_code = 0;
+  if (!startInOutTool(argc, argv, kValueOptions, kSwitches, &printHelp, common, in_path, out_path, exit_code))
+    return exit_code;
   std::string error;
-  if (!checkOptions(argc, argv, kValueOptions, kSwitches, error))
-    return fail(error + " (see -h)");
-  const std::vector<std::string> pos = positionalArguments(argc, argv, kValueOptions);
-  if (pos.size() != 2)
-    return fail("expected IN.pcd OUT.pcd, got " + std::to_string(pos.size()) +
-                " file argument(s) (see -h)");
-  const std::string in_path = pos[0], out_path = pos[1];
-  if (!hasPcdExtension(out_path))
-    return fail(out_path + ": the output must be a .pcd file");
 
   Options o;
   o.estimate_normals = pcl::console::find_switch(argc, argv, "-estimate_normals");

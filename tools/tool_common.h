@@ -248,6 +248,45 @@ hasPcdExtension(const std::string& path)
   return ext == ".pcd";
 }
 
+/** \brief The start of every `TOOL IN.pcd OUT.pcd [options]` tool: -h (usage, exit 0), unknown or
+ *  incomplete options, exactly two file arguments, an output named .pcd. Errors are printed
+ *  (fail()).
+ * \param[in] print_help prints the usage, given argv[0]
+ * \param[out] common the common options (-quiet, -ascii)
+ * \param[out] in_path, out_path the two file arguments
+ * \param[out] exit_code when false is returned: what main() returns (0 after -h, 1 after an error)
+ * \return true: go on */
+inline bool
+startInOutTool(int argc, char** argv, const std::vector<std::string>& value_options,
+               const std::vector<std::string>& switches, void (*print_help)(const char*), CommonOptions& common,
+               std::string& in_path, std::string& out_path, int& exit_code)
+{
+  common = parseCommonOptions(argc, argv);
+  if (common.help) {
+    print_help(argv[0]);
+    exit_code = 0;
+    return false;
+  }
+  std::string error;
+  exit_code = 1;
+  if (!checkOptions(argc, argv, value_options, switches, error)) {
+    fail(error);
+    return false;
+  }
+  const std::vector<std::string> pos = positionalArguments(argc, argv, value_options);
+  if (pos.size() != 2) {
+    fail("expected IN.pcd OUT.pcd, got " + std::to_string(pos.size()) + " file argument(s) (see -h)");
+    return false;
+  }
+  in_path = pos[0];
+  out_path = pos[1];
+  if (!hasPcdExtension(out_path)) {
+    fail(out_path + ": the output must be a .pcd file");
+    return false;
+  }
+  return true;
+}
+
 /** \brief Index of the value of option `name` in argv (the last occurrence wins, as in
  *  pcl::console::parse_argument), or -1 if the option is absent or has no value. */
 inline int
@@ -1473,6 +1512,24 @@ finiteRows(const Eigen::Matrix3Xd& points)
   return rows;
 }
 
+/** \brief Load a tool's input (loadCloud) with its x, y, z as a 3 x N matrix (toMatrix3Xd),
+ *  refusing a cloud without any finite point. Messages start with the path. */
+inline bool
+loadCloudPoints(const std::string& path, pcl::PCLPointCloud2& cloud, Eigen::Matrix3Xd& points, std::string& error)
+{
+  if (!loadCloud(path, cloud, error))
+    return false;
+  if (!toMatrix3Xd(cloud, points, error)) {
+    error = path + ": " + error;
+    return false;
+  }
+  if (finiteRows(points).empty()) {
+    error = path + ": the cloud has no finite point";
+    return false;
+  }
+  return true;
+}
+
 // ------------------------------------------------------------------------------------------------
 // Operator options (-operator, -t, -delta, -t_factor, -estimate_normals, -threads) and building
 // the operator of a PCD cloud: shared by pcl_pbmh_laplacian, pcl_pbmh_harmonics and the tools that
@@ -1512,6 +1569,22 @@ inline std::vector<std::string>
 operatorValueOptions()
 {
   return {"-operator", "-t", "-delta", "-t_factor", "-threads"};
+}
+
+/** \brief The -h lines of -t, -delta, -t_factor, -estimate_normals and -threads (with defaults). */
+inline void
+printOperatorOptionsHelp()
+{
+  using pcl::console::print_info;
+  using pcl::console::print_value;
+  print_info("  -t T                explicit heat time, squared input units  [automatic, from the cloud]\n");
+  print_info("  -delta D            explicit kernel cutoff (with -t), input units  [");
+  print_value("%g", HeatKernelOptions().cutoff_factor);
+  print_info(" sqrt(t)]\n  -t_factor F         heat time relative to the sampling spacing: t = F h^2  [automatic]\n");
+  print_info("  -estimate_normals   ignore normals in the input and estimate them\n");
+  print_info("  -threads T          threads, 0 = all cores (results do not depend on it)  [");
+  print_value("0");
+  print_info("]\n");
 }
 
 /** \brief Parse -operator, -t, -delta, -t_factor, -estimate_normals and -threads strictly.
@@ -1655,6 +1728,22 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
   printStage(quiet, "parameters", out.seconds[1]);
   printStage(quiet, "assembly", out.seconds[2]);
   return true;
+}
+
+/** \brief "  t T  delta D  h H  (t = c h^2, delta = d sqrt(t))" (no newline) on stdout: the heat
+ *  kernel parameters of an operator in input units, as the tools report them. */
+inline void
+printKernelParameters(const OperatorParameters& p)
+{
+  pcl::console::print_info("  t ");
+  pcl::console::print_value("%.6g", p.t);
+  pcl::console::print_info("  delta ");
+  pcl::console::print_value("%.6g", p.delta);
+  pcl::console::print_info("  h ");
+  pcl::console::print_value("%.6g", p.spacing);
+  if (p.spacing > 0.0 && p.t > 0.0)
+    pcl::console::print_info("  (t = %.3g h^2, delta = %.3g sqrt(t))", p.t / (p.spacing * p.spacing),
+                             p.delta / std::sqrt(p.t));
 }
 
 } // namespace tools
