@@ -11,6 +11,7 @@
  * again as diag(Theta) with the coupling row E Y.
  */
 #include "block_lanczos.h"
+#include "chunked_products.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -27,55 +28,6 @@ namespace {
 using Eigen::Index;
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
-
-// Dense products over the N rows, in fixed chunks of rows. Why not Eigen's product directly: it
-// is multithreaded with OpenMP at a fine grain, which slowed the whole solve down up to 5x on a
-// machine whose cores were busy (measured, docs/BENCHMARKS.md), and the system BLAS (OpenBLAS)
-// gives results that depend on its thread count. Here every chunk is one single-threaded Eigen
-// product, chunks run in parallel, and sums over chunks are added in chunk order: the result is
-// the same bits for any number of threads.
-constexpr Index kChunkRows = 4096;
-
-Index
-chunkCount(Index rows)
-{
-  return (rows + kChunkRows - 1) / kChunkRows;
-}
-
-/// C = A^T B (A: N x m, B: N x b, C: m x b).
-void
-innerProducts(const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& B, MatrixXd& C)
-{
-  const Index rows = A.rows(), chunks = chunkCount(rows);
-  std::vector<MatrixXd> partial(static_cast<std::size_t>(chunks));
-#pragma omp parallel for schedule(static)
-  for (Index c = 0; c < chunks; ++c) {
-    const Index begin = c * kChunkRows, size = std::min(kChunkRows, rows - begin);
-    partial[static_cast<std::size_t>(c)].noalias() = A.middleRows(begin, size).transpose() * B.middleRows(begin, size);
-  }
-  C = MatrixXd::Zero(A.cols(), B.cols());
-  for (const MatrixXd& p : partial)
-    C += p;
-}
-
-/// Y = alpha A X + beta Y (A: N x m, X: m x b, Y: N x b), row chunk by row chunk.
-void
-combineColumns(const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& X, double alpha, double beta,
-               Eigen::Ref<MatrixXd> Y)
-{
-  const Index rows = A.rows(), chunks = chunkCount(rows);
-#pragma omp parallel for schedule(static)
-  for (Index c = 0; c < chunks; ++c) {
-    const Index begin = c * kChunkRows, size = std::min(kChunkRows, rows - begin);
-    auto y = Y.middleRows(begin, size);
-    if (beta == 0.0)
-      y.noalias() = alpha * (A.middleRows(begin, size) * X);
-    else {
-      y *= beta;
-      y.noalias() += alpha * (A.middleRows(begin, size) * X);
-    }
-  }
-}
 
 /// Deterministic block of uniform values in [-1, 1) (splitmix64; no std distribution, whose
 /// output is implementation-defined).
@@ -219,6 +171,7 @@ blockLanczosLargest(const BlockOperator& apply, const VectorXd& mass, const Bloc
   // Thick restart keeps the wanted pairs plus half of the rest of the space.
   const int keep = std::max(nev, std::min(m_max - 2 * b, nev + (m_max - nev - b) / 2));
   int converged = 0;
+  double applied_since_check = 0.0; // columns applied since the last Rayleigh-Ritz check
   // Expand: apply A to the last block, orthogonalise, append; check; restart when full. The
   // sizes checked above guarantee m + b <= m_max at the top of every pass (a restart leaves
   // keep + b <= m_max - b).
@@ -237,6 +190,11 @@ blockLanczosLargest(const BlockOperator& apply, const VectorXd& mass, const Bloc
       const int k = m - b;
       if (k < nev) // not yet as many known images as wanted pairs (m + b <= m_max still holds)
         continue;
+      applied_since_check += b;
+      const bool full = m + b > m_max;
+      if (!full && applied_since_check * options.column_cost < 4.0 * 9.0 * std::pow(static_cast<double>(k), 3))
+        continue;
+      applied_since_check = 0;
       // Rayleigh-Ritz on the k columns whose image is known (Ritz values descending).
       const MatrixXd Tk = 0.5 * (T.topLeftCorner(k, k) + T.topLeftCorner(k, k).transpose());
       Eigen::SelfAdjointEigenSolver<MatrixXd> ritz(Tk);
@@ -260,7 +218,7 @@ blockLanczosLargest(const BlockOperator& apply, const VectorXd& mass, const Bloc
         combineColumns(V.leftCols(k), Y.leftCols(nev), 1.0, 0.0, result.vectors);
         return true;
       }
-      if (m + b > m_max) {
+      if (full) {
         // Thick restart: V = [X_keep, V_last], T = [[Theta, (E Y)^T], [E Y, *]].
         if (result.restarts >= options.max_restarts) {
           std::ostringstream s;

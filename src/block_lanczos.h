@@ -34,6 +34,12 @@ struct BlockLanczosOptions
   double tolerance = 1e-10;  ///< converged when ||A x - theta x||_M <= tolerance * theta
   int max_restarts = 1000;   ///< thick restarts before giving up
   std::uint64_t seed = 1;    ///< seed of the (deterministic) random start block
+  /// Floating-point operations of applying A to one column (for a solve with a Cholesky factor:
+  /// about 4 x its nonzeros). Used to space the convergence checks: a Rayleigh-Ritz step on k
+  /// basis vectors costs ~9 k^3 operations, so it is done only once the columns applied since
+  /// the previous check cost at least 4x that (checks stay below ~25 % of the solve time) and
+  /// whenever the basis is full. 0 = check after every block.
+  double column_cost = 0.0;
   /// Called after every Rayleigh-Ritz check with the number of converged wanted pairs; may be empty.
   std::function<void(int converged)> progress;
 };

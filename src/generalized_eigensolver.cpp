@@ -4,6 +4,7 @@
 #include <pcl_pbmh/generalized_eigensolver.h>
 
 #include "block_lanczos.h"
+#include "chunked_products.h"
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/Eigenvalues>
@@ -192,11 +193,16 @@ solveBandBlockLanczos(const ShiftedFactor& factor, const Eigen::VectorXd& mass, 
   const Eigen::MatrixXd mass_locked = locked.array().colwise() * mass.array();
   detail::BlockOperator apply = [&](const Eigen::MatrixXd& X, Eigen::MatrixXd& Y) {
     Eigen::MatrixXd U = mass.asDiagonal() * X;
-    if (locked.cols() > 0)
-      U.noalias() -= mass_locked * (locked.transpose() * U);
+    Eigen::MatrixXd C;
+    if (locked.cols() > 0) {
+      detail::innerProducts(locked, U, C);                   // L^T M X
+      detail::combineColumns(mass_locked, C, -1.0, 1.0, U); // M X - M L L^T M X
+    }
     factor.solve(U, Y);
-    if (locked.cols() > 0)
-      Y.noalias() -= locked * (mass_locked.transpose() * Y);
+    if (locked.cols() > 0) {
+      detail::innerProducts(mass_locked, Y, C);          // L^T M Y
+      detail::combineColumns(locked, C, -1.0, 1.0, Y); // Y - L L^T M Y
+    }
   };
   detail::BlockLanczosOptions block;
   block.nev = nev;
@@ -204,6 +210,8 @@ solveBandBlockLanczos(const ShiftedFactor& factor, const Eigen::VectorXd& mass, 
   block.max_dimension = ncv;
   block.tolerance = options.tolerance;
   block.max_restarts = options.max_iterations;
+  // One column: a forward and a backward triangular solve, and the deflation's two products.
+  block.column_cost = 4.0 * static_cast<double>(factor.nonzeros()) + 4.0 * static_cast<double>(mass.size()) * locked.cols();
   if (options.progress)
     block.progress = [&options, done, total](int converged) {
       options.progress(static_cast<double>(done + std::min(converged, total - done)) / total, "eigen iterations",

@@ -6,7 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -145,4 +147,53 @@ TEST(GeneralizedEigensolver, NonConvergenceIsAnError)
   std::string error;
   EXPECT_FALSE(solveSmallestEigenpairs(S, mass, 80, options, r, error));
   EXPECT_NE(error.find("did not converge"), std::string::npos) << error;
+}
+
+// n = 1,000 pairs, solved in bands of 200 with deflation, against the closed form. A 2-D grid
+// graph (a x b, Neumann): eigenvalues (2 - 2 cos(pi i / a)) + (2 - 2 cos(pi j / b)), growing
+// linearly with their index like a surface's (a path's grow quadratically); a and b coprime,
+// so multiple values are rare.
+TEST(GeneralizedEigensolver, ThousandPairsByBands)
+{
+  const int a = 50, b = 61, N = a * b, n = 1000;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> uniform(0.5, 2.0);
+  Eigen::VectorXd mass(N);
+  for (int i = 0; i < N; ++i)
+    mass(i) = uniform(rng);
+  std::vector<Eigen::Triplet<double>> t;
+  auto edge = [&](int i, int j) {
+    const double w = std::sqrt(mass(i) * mass(j));
+    t.emplace_back(i, j, -w);
+    t.emplace_back(j, i, -w);
+    t.emplace_back(i, i, mass(i));
+    t.emplace_back(j, j, mass(j));
+  };
+  for (int i = 0; i < a; ++i)
+    for (int j = 0; j < b; ++j) {
+      if (i + 1 < a)
+        edge(i * b + j, (i + 1) * b + j);
+      if (j + 1 < b)
+        edge(i * b + j, i * b + j + 1);
+    }
+  Eigen::SparseMatrix<double> S(N, N);
+  S.setFromTriplets(t.begin(), t.end());
+  std::vector<double> exact;
+  for (int i = 0; i < a; ++i)
+    for (int j = 0; j < b; ++j)
+      exact.push_back((2.0 - 2.0 * std::cos(kPi * i / a)) + (2.0 - 2.0 * std::cos(kPi * j / b)));
+  std::sort(exact.begin(), exact.end());
+
+  EigenSolverResult r;
+  std::string error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, sparseOptions(EigenMethod::kBlockLanczos), r, error)) << error;
+  EXPECT_GE(r.lanczos_runs, 5);
+  double worst = 0.0;
+  for (int k = 1; k < n; ++k)
+    worst = std::max(worst, std::abs(r.eigenvalues(k) - exact[k]) / exact[k]);
+  std::printf("%d bands, %d solves, worst relative error %.2e\n", r.lanczos_runs, r.operations, worst);
+  EXPECT_LE(worst, 1e-8);
+  EXPECT_LE(std::abs(r.eigenvalues(0)), 1e-12);
+  const Eigen::MatrixXd G = r.vectors.transpose() * mass.asDiagonal() * r.vectors;
+  EXPECT_LE((G - Eigen::MatrixXd::Identity(n, n)).cwiseAbs().maxCoeff(), 1e-9);
 }
