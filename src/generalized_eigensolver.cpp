@@ -441,7 +441,8 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
       const int have = static_cast<int>(values.size());
       const int remaining = n - have;
       // Ask for a few more than needed in this band so that a multiplet is not split across bands.
-      const int nev = static_cast<int>(std::min<Eigen::Index>(std::min(remaining, options.band_size) + 6, N - have - 2));
+      const int band_size = std::max(1, options.band_size);
+      const int nev = static_cast<int>(std::min<Eigen::Index>(std::min(remaining, band_size) + 6, N - have - 2));
       const int ncv = static_cast<int>(std::min<Eigen::Index>(2 * nev + 20, N - have));
       if (nev < 1 || ncv <= nev) {
         error = "too many bases requested for this cloud size";
@@ -478,9 +479,12 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
       }
       // Keep all but the extra pairs of this band (the highest ones may belong to an incomplete
       // multiplet), unless this is the last band.
-      int keep = std::min<int>(remaining, static_cast<int>(band_values.size()));
-      if (keep < remaining && keep > 1) {
-        // drop a trailing group of values that is (nearly) equal to the first dropped one
+      // A band that does not finish the job keeps band_size pairs (not its extra ones), less a
+      // trailing group (nearly) equal to the first extra value: that group may be an incomplete
+      // multiplet, which the next band then finds whole.
+      const int band_values_count = static_cast<int>(band_values.size());
+      int keep = std::min({remaining, band_size, band_values_count});
+      if (keep < remaining && keep < band_values_count && keep > 1) {
         const double next = band_values(keep);
         while (keep > 1 && std::abs(band_values(keep - 1) - next) <= 1e-6 * std::abs(next))
           --keep;
