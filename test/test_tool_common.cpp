@@ -226,8 +226,23 @@ TEST(ToolCommonLoad, HugePointCountInHeader)
              "1 2 3\n");
   pcl::PCLPointCloud2 c2;
   std::string error;
+  // Refused from the header text, before PCL's reader allocates the claimed 48 GB (which ASan
+  // aborts on and a machine with more memory would zero-fill).
   EXPECT_FALSE(loadCloud(dir.file("h.pcd"), c2, error));
+  EXPECT_NE(error.find("more than its"), std::string::npos) << error;
   EXPECT_FALSE(loadCloud(dir.file("ha.pcd"), c2, error));
+  EXPECT_NE(error.find("more than its"), std::string::npos) << error;
+  writeBytes(dir.file("hc.pcd"),
+             "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+             "WIDTH 4000000000\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 4000000000\nDATA binary_compressed\n"
+             "0123456789ab");
+  EXPECT_FALSE(loadCloud(dir.file("hc.pcd"), c2, error));
+  EXPECT_NE(error.find("more than its"), std::string::npos) << error;
+  // without POINTS, WIDTH x HEIGHT counts
+  writeBytes(dir.file("hw.pcd"),
+             "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+             "WIDTH 100000\nHEIGHT 100000\nVIEWPOINT 0 0 0 1 0 0 0\nDATA binary\n0123456789ab");
+  EXPECT_FALSE(loadCloud(dir.file("hw.pcd"), c2, error));
 }
 
 TEST(ToolCommonLoad, NoXyzAndEmptyCloud)

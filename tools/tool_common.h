@@ -796,6 +796,67 @@ toCloud2(const pcl::PointCloud<PointT>& cloud)
 // Loading
 // ------------------------------------------------------------------------------------------------
 
+/** \brief Check the point count a PCD header claims against the size of the file, before PCL reads
+ *  the header: pcl::PCDReader::readHeader allocates POINTS x point_step bytes for the data at
+ *  once, so a 200-byte file claiming 4e9 points would ask for 48 GB (found by the ASan run) and be
+ *  killed or zero-fill that much memory. The header text is scanned here (SIZE, COUNT, WIDTH,
+ *  HEIGHT, POINTS, DATA); the data must fit the file: binary n x point_step bytes, ASCII at least
+ *  two characters per point, binary_compressed at most 128x smaller than its raw size (LZF, PCL's
+ *  compressor, cannot reach 100:1: a back reference of at most 264 bytes costs 3 bytes).
+ *  Returns true when the claim fits or the header cannot be read (readHeader then says why).
+ */
+inline bool
+headerFitsFile(const std::string& path, std::uintmax_t file_size, std::string& error)
+{
+  std::ifstream in(path, std::ios::binary);
+  std::string line, data;
+  std::uint64_t point_step = 0, width = 0, height = 1, points = 0;
+  bool have_points = false;
+  std::vector<std::uint64_t> sizes, counts;
+  for (int lines = 0; lines < 64 && data.empty() && std::getline(in, line); ++lines) {
+    std::istringstream words(line);
+    std::string key;
+    words >> key;
+    std::uint64_t value = 0;
+    if (key == "SIZE" || key == "COUNT") {
+      std::vector<std::uint64_t>& list = key == "SIZE" ? sizes : counts;
+      while (words >> value)
+        list.push_back(value);
+    }
+    else if (key == "WIDTH")
+      words >> width;
+    else if (key == "HEIGHT")
+      words >> height;
+    else if (key == "POINTS") {
+      have_points = static_cast<bool>(words >> points);
+    }
+    else if (key == "DATA")
+      words >> data;
+  }
+  if (data.empty() || sizes.empty())
+    return true;
+  for (std::size_t i = 0; i < sizes.size(); ++i)
+    point_step += std::min<std::uint64_t>(sizes[i], 1u << 16) *
+                  std::min<std::uint64_t>(i < counts.size() ? std::max<std::uint64_t>(counts[i], 1) : 1, 1u << 24);
+  const long double n = have_points ? static_cast<long double>(points)
+                                    : static_cast<long double>(width) * static_cast<long double>(height);
+  long double needed = 0.0L;
+  if (data == "ascii")
+    needed = 2.0L * n;
+  else if (data == "binary")
+    needed = n * static_cast<long double>(point_step);
+  else if (data == "binary_compressed")
+    needed = n * static_cast<long double>(point_step) / 128.0L;
+  else
+    return true;
+  if (needed > static_cast<long double>(file_size)) {
+    error = path + ": corrupt or truncated PCD file (header says " + std::to_string(static_cast<unsigned long long>(n)) +
+            " points, more than its " + std::to_string(file_size) + " bytes can hold)";
+    return false;
+  }
+  return true;
+}
+
 /** \brief Load a PCD file into a PCLPointCloud2, validating it first.
  *
  * Fails, with a one-line reason, for: a missing path, a directory, an unreadable file, a file that
@@ -844,6 +905,9 @@ loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error)
       return false;
     }
   }
+
+  if (!headerFitsFile(path, file_size, error))
+    return false;
 
   ScopedVerbosity silence(pcl::console::L_ALWAYS);
   pcl::PCDReader reader;
