@@ -29,15 +29,6 @@ ci_targets=(test_reliability test_determinism test_manifold_harmonics test_point
             test_voronoi_area test_tool_common test_radius_graph test_tangent_voronoi_cell
             test_delaunay_2d pcl_pbmh_voronoi_area)
 ci_regex='^(Reliability|Determinism|ManifoldHarmonics|PointLaplacian|VoronoiArea|ExactKdTree|ToolCommon|RadiusGraph|TangentVoronoiCell|Delaunay2D)'
-# KNOWN BUGS, left out of --ci only (the full run still runs and fails them; docs/RELIABILITY.md).
-# Found by the run of 2026-12-13 at 1fa1d03, reported to the owners of those files:
-#  - heap-buffer-overflow read in solveSmallestEigenpairs (src/generalized_eigensolver.cpp: the band
-#    loop reads band_values(keep) with keep == band_values.size()) whenever n needs several bands;
-#  - loadCloud (tools/tool_common.h) lets PCL's readHeader allocate POINTS x point_step bytes
-#    before it compares the header with the file size: a 200-byte file asks for 48 GB, which ASan
-#    refuses (allocator out of memory) and a machine with that much memory would zero-fill.
-# Remove these names once fixed.
-ci_known_bugs='^(Determinism\.BandByBandSolveIsThreadIndependent|ManifoldHarmonics\.BandByBandMatchesSingleRun|ToolCommonLoad\.HugePointCountInHeader)$'
 
 targets=()
 regex=""
@@ -46,7 +37,6 @@ case "${1:-}" in
   --ci)
     targets=("${ci_targets[@]}")
     regex="${ci_regex}"
-    exclude="${exclude}|${ci_known_bugs}"
     ;;
   -h | --help)
     sed -n '2,20p' "$0"
