@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <random>
 #include <vector>
@@ -20,26 +21,38 @@ constexpr double kPi = 3.14159265358979323846;
 
 /// S = M^1/2 L M^1/2 with L the Laplacian of a path (Neumann ends) or of a cycle on N vertices, and
 /// a random diagonal M: the pencil (S, M) has the eigenvalues of L, known in closed form.
+/// N random masses in [0.5, 2].
+Eigen::VectorXd
+randomMasses(int N, std::uint64_t seed)
+{
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uniform(0.5, 2.0);
+  Eigen::VectorXd mass(N);
+  for (int i = 0; i < N; ++i)
+    mass(i) = uniform(rng);
+  return mass;
+}
+
+/// The entries of edge (i, j) of M^1/2 L M^1/2, with L a graph Laplacian (unit edge weights).
+void
+addEdge(const Eigen::VectorXd& mass, int i, int j, std::vector<Eigen::Triplet<double>>& t)
+{
+  const double w = std::sqrt(mass(i) * mass(j));
+  t.emplace_back(i, j, -w);
+  t.emplace_back(j, i, -w);
+  t.emplace_back(i, i, mass(i));
+  t.emplace_back(j, j, mass(j));
+}
+
 void
 graphPencil(int N, bool cycle, Eigen::SparseMatrix<double>& S, Eigen::VectorXd& mass)
 {
-  std::mt19937_64 rng(3);
-  std::uniform_real_distribution<double> uniform(0.5, 2.0);
-  mass.resize(N);
-  for (int i = 0; i < N; ++i)
-    mass(i) = uniform(rng);
+  mass = randomMasses(N, 3);
   std::vector<Eigen::Triplet<double>> t;
-  auto edge = [&](int i, int j) {
-    const double w = std::sqrt(mass(i) * mass(j));
-    t.emplace_back(i, j, -w);
-    t.emplace_back(j, i, -w);
-    t.emplace_back(i, i, mass(i));
-    t.emplace_back(j, j, mass(j));
-  };
   for (int i = 0; i + 1 < N; ++i)
-    edge(i, i + 1);
+    addEdge(mass, i, i + 1, t);
   if (cycle)
-    edge(N - 1, 0);
+    addEdge(mass, N - 1, 0, t);
   S.resize(N, N);
   S.setFromTriplets(t.begin(), t.end());
 }
@@ -156,25 +169,14 @@ TEST(GeneralizedEigensolver, NonConvergenceIsAnError)
 TEST(GeneralizedEigensolver, ThousandPairsByBands)
 {
   const int a = 50, b = 61, N = a * b, n = 1000;
-  std::mt19937_64 rng(5);
-  std::uniform_real_distribution<double> uniform(0.5, 2.0);
-  Eigen::VectorXd mass(N);
-  for (int i = 0; i < N; ++i)
-    mass(i) = uniform(rng);
+  const Eigen::VectorXd mass = randomMasses(N, 5);
   std::vector<Eigen::Triplet<double>> t;
-  auto edge = [&](int i, int j) {
-    const double w = std::sqrt(mass(i) * mass(j));
-    t.emplace_back(i, j, -w);
-    t.emplace_back(j, i, -w);
-    t.emplace_back(i, i, mass(i));
-    t.emplace_back(j, j, mass(j));
-  };
   for (int i = 0; i < a; ++i)
     for (int j = 0; j < b; ++j) {
       if (i + 1 < a)
-        edge(i * b + j, (i + 1) * b + j);
+        addEdge(mass, i * b + j, (i + 1) * b + j, t);
       if (j + 1 < b)
-        edge(i * b + j, i * b + j + 1);
+        addEdge(mass, i * b + j, i * b + j + 1, t);
     }
   Eigen::SparseMatrix<double> S(N, N);
   S.setFromTriplets(t.begin(), t.end());
