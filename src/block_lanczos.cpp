@@ -19,7 +19,6 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
-#include <vector>
 
 namespace pcl_pbmh {
 namespace detail {
