@@ -3,7 +3,7 @@
  *
  *   bench_pipeline [--sizes 4000,100000,250000,1000000] [--sampling fibonacci,random] [--bases 100]
  *                  [--stages knn,areas,parameters,operator,basis,transform] [--threads T]
- *                  [--csv FILE] [--json FILE] [--no-extrapolate] [--factorization cholmod|eigen]
+ *                  [--csv FILE] [--json FILE] [--no-extrapolate] [--global-t] [--factorization cholmod|eigen]
  *                  [--method block|spectra] [--block-size B]
  *                  [--t-factor C] [--cutoff C] [--tolerance TOL] [--seed S] [--label TEXT]
  *
@@ -71,6 +71,7 @@ struct Options
   unsigned int threads = 0;
   std::string csv, json, label;
   bool extrapolate = true;
+  bool global_t = false; ///< --global-t: one heat time for every pair (HeatKernelOptions::local_heat_time off)
   pcl_pbmh::Factorization factorization = pcl_pbmh::Factorization::kCholmodSupernodal;
   pcl_pbmh::EigenMethod method = pcl_pbmh::EigenMethod::kBlockLanczos;
   int block_size = 0; ///< 0: library default
@@ -326,7 +327,12 @@ runStages(const Options& o, long size, pcl_pbmh::Sampling sampling, RunRecord& r
   pcl_pbmh::HeatTimeSelection selection;
   const double h = pcl_pbmh::spacingFromAreas(areas);
   const Eigen::VectorXd noise = pcl_pbmh::estimateSheetNoise(points, normals, h, threads);
-  pcl_pbmh::selectHeatKernelParameters(points, normals, noise, areas, h, 0.0, heat, parameters, &selection);
+  heat.local_heat_time = !o.global_t;
+  const Eigen::VectorXd heat_time_scale =
+      heat.local_heat_time ? pcl_pbmh::estimateLocalHeatTimeScale(points, areas, h, heat.local_heat_time_neighbours, threads)
+                           : Eigen::VectorXd();
+  pcl_pbmh::selectHeatKernelParameters(points, normals, noise, areas, heat_time_scale, h, 0.0, heat, parameters,
+                                       &selection);
   clock.end();
   run.values["t_over_h2"] = num(parameters.t / (h * h), 4);
 
@@ -338,7 +344,8 @@ runStages(const Options& o, long size, pcl_pbmh::Sampling sampling, RunRecord& r
   // constructor or move assignment, so assigning the result to an existing operator (or moving it
   // into a shared_ptr) would copy S and double the peak memory.
   pcl_pbmh::LaplaceOperator op_value =
-      pcl_pbmh::assembleHeatKernelOperator(points, normals, noise, areas, parameters, heat.coupling, threads);
+      pcl_pbmh::assembleHeatKernelOperator(points, normals, noise, areas, heat_time_scale, parameters,
+                                           heat.coupling, threads);
   clock.end();
   pcl_pbmh::LaplaceOperator* op = &op_value;
   op->points = std::move(points);
@@ -572,7 +579,7 @@ printUsage()
 {
   std::printf("usage: bench_pipeline [--sizes N,N,..] [--sampling fibonacci,random] [--bases n]\n"
               "       [--stages knn,areas,parameters,operator,basis,transform] [--threads T]\n"
-              "       [--csv FILE] [--json FILE] [--no-extrapolate] [--factorization cholmod|eigen]\n"
+              "       [--csv FILE] [--json FILE] [--no-extrapolate] [--global-t] [--factorization cholmod|eigen]\n"
               "       [--method block|spectra] [--block-size B]\n"
               "       [--t-factor C] [--cutoff C] [--tolerance TOL] [--seed S] [--label TEXT]\n");
 }
@@ -613,6 +620,8 @@ main(int argc, char** argv)
       o.label = next();
     else if (arg == "--no-extrapolate")
       o.extrapolate = false;
+    else if (arg == "--global-t")
+      o.global_t = true;
     else if (arg == "--factorization") {
       const std::string f = next();
       if (f == "cholmod")

@@ -102,6 +102,19 @@ resolveThreads(unsigned int num_threads)
   return num_threads == 0 ? static_cast<unsigned int>(omp_get_num_procs()) : num_threads;
 }
 
+/// A kd-tree over the points as floats, centred on their mean first (so that a cloud far from the
+/// origin keeps its float resolution). The tree keeps the float copy alive. Unsorted results.
+void
+buildCentredTree(const Eigen::Matrix3Xd& points, pcl::KdTreeFLANN<pcl::PointXYZ>& tree)
+{
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  cloud->resize(points.cols());
+  const Eigen::Vector3d origin = points.rowwise().mean();
+  for (Eigen::Index i = 0; i < points.cols(); ++i)
+    (*cloud)[i].getVector3fMap() = (points.col(i) - origin).cast<float>();
+  tree.setInputCloud(cloud);
+}
+
 } // namespace
 
 double
@@ -113,6 +126,58 @@ spacingFromAreas(const Eigen::VectorXd& areas)
     if (std::isfinite(areas(i)) && areas(i) > 0.0)
       a.push_back(areas(i));
   return std::sqrt(median(a));
+}
+
+Eigen::VectorXd
+estimateLocalHeatTimeScale(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& areas, double spacing,
+                           int neighbours, unsigned int num_threads)
+{
+  const Eigen::Index N = points.cols();
+  if (areas.size() != N)
+    throw std::invalid_argument("estimateLocalHeatTimeScale: one area per point is needed");
+  if (!(spacing > 0.0) || !std::isfinite(spacing))
+    throw std::invalid_argument("estimateLocalHeatTimeScale: the spacing must be positive and finite");
+  Eigen::VectorXd scale = Eigen::VectorXd::Ones(N);
+  const int k = static_cast<int>(std::min<Eigen::Index>(N, std::max(1, neighbours)));
+  if (N == 0)
+    return scale;
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
+  buildCentredTree(points, tree);
+  const double h2 = spacing * spacing;
+#pragma omp parallel num_threads(resolveThreads(num_threads))
+  {
+    pcl::Indices nn;
+    std::vector<float> nn_d2;
+    std::vector<std::pair<double, double>> near; // (exact squared distance, area)
+    std::vector<double> chosen;
+#pragma omp for schedule(dynamic, 1024)
+    for (Eigen::Index i = 0; i < N; ++i) {
+      // The k nearest by the float tree, then every point within (a margin above) the k-th float
+      // distance, ranked by exact double distances: ties with the k-th point are all included,
+      // so the set, and the sum below (over sorted values), do not depend on the point order.
+      tree.nearestKSearch(static_cast<int>(i), k, nn, nn_d2);
+      const float reach = std::sqrt(nn_d2.empty() ? 0.0f : *std::max_element(nn_d2.begin(), nn_d2.end()));
+      tree.radiusSearch(static_cast<int>(i), reach * (1.0f + 1e-4f) + 1e-30f, nn, nn_d2);
+      near.clear();
+      for (const int j : nn)
+        near.emplace_back((points.col(j) - points.col(i)).squaredNorm(), areas(j));
+      if (near.empty())
+        near.emplace_back(0.0, areas(i));
+      const std::size_t kk = std::min(near.size(), static_cast<std::size_t>(k));
+      std::nth_element(near.begin(), near.begin() + (kk - 1), near.end());
+      const double limit = near[kk - 1].first;
+      chosen.clear();
+      for (const auto& q : near)
+        if (q.first <= limit)
+          chosen.push_back(q.second);
+      std::sort(chosen.begin(), chosen.end());
+      double sum = 0.0;
+      for (const double a : chosen)
+        sum += a;
+      scale(i) = sum / static_cast<double>(chosen.size()) / h2;
+    }
+  }
+  return scale;
 }
 
 Eigen::VectorXd
@@ -141,7 +206,8 @@ estimateSheetNoise(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& norma
 
 void
 selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
-                           const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas, double spacing,
+                           const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
+                           const Eigen::VectorXd& heat_time_scale, double spacing,
                            double paper_epsilon, const HeatKernelOptions& options, OperatorParameters& parameters,
                            HeatTimeSelection* selection)
 {
@@ -169,20 +235,26 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     std::vector<double> factors(candidates);
     for (int k = 0; k < candidates; ++k)
       factors[k] = std::pow(std::sqrt(2.0), k);
-    const double max_radius = c * std::sqrt(factors.back() * h2);
     const Eigen::Index N = points.cols();
+    const bool local = heat_time_scale.size() > 0;
+    if (local && heat_time_scale.size() != N)
+      throw std::invalid_argument("selectHeatKernelParameters: heat_time_scale must be empty or have one value per point");
+    // Pair factor (rho_i + rho_j) / 2 of the local heat time (1 with one t); the search reaches the
+    // widest pair of the widest candidate.
+    const double rho_max = local ? heat_time_scale.maxCoeff() : 1.0;
+    auto pairFactor = [&](Eigen::Index i, Eigen::Index j) {
+      return local ? 0.5 * (heat_time_scale(i) + heat_time_scale(j)) : 1.0;
+    };
     const Eigen::Index samples = std::min<Eigen::Index>(N, std::max(1, options.moment_samples));
     // Deterministic, order-dependent only through the stride: spread over the whole index range.
-    pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
-    cloud->resize(N);
-    const Eigen::Vector3d origin = points.rowwise().mean();
-    for (Eigen::Index i = 0; i < N; ++i)
-      (*cloud)[i].getVector3fMap() = (points.col(i) - origin).cast<float>();
     pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
-    tree.setInputCloud(cloud);
+    buildCentredTree(points, tree);
     // NaN marks a sample whose kernel is cut by a boundary at that t (excluded, see below).
     std::vector<std::vector<double>> errors(candidates, std::vector<double>(samples, 0.0));
-    const double search_radius = max_radius * (1.0 + 1e-6) + 1e-6 * spacing;
+    auto searchRadius = [&](Eigen::Index i) {
+      const double rho = local ? 0.5 * (heat_time_scale(i) + rho_max) : 1.0;
+      return c * std::sqrt(factors.back() * h2 * rho) * (1.0 + 1e-6) + 1e-6 * spacing;
+    };
 #pragma omp parallel num_threads(resolveThreads(0))
     {
       pcl::Indices nn;
@@ -190,12 +262,11 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
 #pragma omp for schedule(dynamic, 16)
       for (Eigen::Index s = 0; s < samples; ++s) {
         const Eigen::Index i = (s * N) / samples;
-        tree.radiusSearch(static_cast<int>(i), search_radius, nn, nn_d2);
+        tree.radiusSearch(static_cast<int>(i), searchRadius(i), nn, nn_d2);
         const Eigen::Vector3d n = normals.col(i);
         const Eigen::Matrix3d tangent = Eigen::Matrix3d::Identity() - n * n.transpose();
         for (int k = 0; k < candidates; ++k) {
-          const double t = factors[k] * h2;
-          const double delta2 = c * c * t;
+          const double t = factors[k] * h2 * (local ? heat_time_scale(i) : 1.0); // at point i
           const SheetTest coupled{points, normals, sheet_noise,
                                   options.coupling == SheetCoupling::kNormalConsistent};
           double m0 = 0.0;
@@ -204,9 +275,10 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
           for (std::size_t q = 0; q < nn.size(); ++q) {
             const Eigen::Vector3d d = points.col(nn[q]) - points.col(i);
             const double d2 = d.squaredNorm();
-            if (d2 > delta2 || !coupled(i, nn[q], d2))
+            const double t_pair = factors[k] * h2 * pairFactor(i, nn[q]);
+            if (d2 > c * c * t_pair || !coupled(i, nn[q], d2))
               continue;
-            const double g = areas(nn[q]) * std::exp(-d2 / (4.0 * t)) / (4.0 * M_PI * t);
+            const double g = areas(nn[q]) * std::exp(-d2 / (4.0 * t_pair)) / (4.0 * M_PI * t_pair);
             const Eigen::Vector3d dt = tangent * d;
             m0 += g;
             m1 += g * dt;
@@ -301,18 +373,27 @@ class HeatKernelPairs
 {
 public:
   HeatKernelPairs(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals, const Eigen::VectorXd& sheet_noise,
-                  const Eigen::VectorXd& areas, const OperatorParameters& parameters, SheetCoupling coupling)
+                  const Eigen::VectorXd& areas, const Eigen::VectorXd& heat_time_scale,
+                  const OperatorParameters& parameters, SheetCoupling coupling)
     : sheet_(coupling == SheetCoupling::kNormalConsistent)
     , coupled_{points, normals, sheet_noise, sheet_}
     , has_noise_(sheet_ && sheet_noise.size() > 0)
-    , grid_(validated(points, normals, sheet_noise, areas, parameters, sheet_), parameters.delta)
+    , local_(heat_time_scale.size() > 0)
+    , grid_(validated(points, normals, sheet_noise, areas, heat_time_scale, parameters, sheet_),
+            parameters.delta * (local_ ? std::sqrt(heat_time_scale.maxCoeff()) : 1.0))
   {
     const double t = parameters.t;
+    t_ = t;
+    delta2_ = parameters.delta * parameters.delta;
+    correction_ = parameters.cutoff_correction;
     scale_ = parameters.cutoff_correction / (4.0 * M_PI * t * t);
     inv4t_ = 1.0 / (4.0 * t);
     const int F = grid_.finiteCount();
     // What each pair reads, in grid order (contiguous per cell, unlike the point order).
     g_area_.resize(F);
+    g_rho_.resize(local_ ? F : 0);
+    for (int s = 0; local_ && s < F; ++s)
+      g_rho_[s] = heat_time_scale(grid_.pointAt(s));
     g_normal_.resize(sheet_ ? 3 * static_cast<std::size_t>(F) : 0);
     g_noise_.resize(has_noise_ ? F : 0);
     double normal_l1 = 1.0;
@@ -346,7 +427,7 @@ public:
   /// Per-thread copies of the candidates' attributes.
   struct Attributes
   {
-    std::vector<double> area, nx, ny, nz, noise;
+    std::vector<double> area, nx, ny, nz, noise, rho;
   };
 
   void
@@ -354,6 +435,11 @@ public:
   {
     const int m = c.size();
     a.area.resize(m);
+    if (local_) {
+      a.rho.resize(m);
+      for (int k = 0; k < m; ++k)
+        a.rho[k] = g_rho_[static_cast<std::size_t>(c.position[k])];
+    }
     if (sheet_) {
       a.nx.resize(m);
       a.ny.resize(m);
@@ -374,11 +460,14 @@ public:
     }
   }
 
-  /// Whether the query at sorted position si (point i) and candidate k (within delta, not the
-  /// query itself, distances() computed for si) are coupled: exactly SheetTest's decision.
+  /// Whether the query at sorted position si (point i) and candidate k (within the grid radius, not
+  /// the query itself, distances() computed for si) are coupled: within the pair's cutoff (delta,
+  /// or delta sqrt((rho_i + rho_j) / 2) with a local heat time) and exactly SheetTest's decision.
   bool
   coupled(const detail::CellCandidates& c, const Attributes& a, int si, int i, int k) const
   {
+    if (local_ && c.d2[k] > delta2_ * (0.5 * (g_rho_[si] + a.rho[k])))
+      return false;
     if (!sheet_)
       return true;
     const double d2 = c.d2[k];
@@ -402,10 +491,22 @@ public:
     return (area_i * area_j) * (scale_ * std::exp(-d2 * inv4t_));
   }
 
+  /// The same with a local heat time: t_ij = t (rho_i + rho_j) / 2 (the sum commutes, so S_ij and
+  /// S_ji are still bitwise equal). Query at sorted position si, candidate k.
+  double
+  weight(const Attributes& a, int si, int k, double area_i, double d2) const
+  {
+    if (!local_)
+      return weight(area_i, a.area[k], d2);
+    const double t = t_ * (0.5 * (g_rho_[si] + a.rho[k]));
+    return (area_i * a.area[k]) * (correction_ / (4.0 * M_PI * t * t) * std::exp(-d2 / (4.0 * t)));
+  }
+
 private:
   static const Eigen::Matrix3Xd&
   validated(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals, const Eigen::VectorXd& sheet_noise,
-            const Eigen::VectorXd& areas, const OperatorParameters& parameters, bool sheet)
+            const Eigen::VectorXd& areas, const Eigen::VectorXd& heat_time_scale,
+            const OperatorParameters& parameters, bool sheet)
   {
     const Eigen::Index N = points.cols();
     if (areas.size() != N || (sheet && normals.cols() != N))
@@ -416,15 +517,20 @@ private:
     if (!(parameters.t > 0.0) || !(parameters.delta > 0.0) || !std::isfinite(parameters.t) ||
         !std::isfinite(parameters.delta))
       throw std::invalid_argument("assembleHeatKernelOperator: t and delta must be positive and finite");
+    if (heat_time_scale.size() != 0 &&
+        (heat_time_scale.size() != N || !(heat_time_scale.array() > 0.0).all() || !heat_time_scale.allFinite()))
+      throw std::invalid_argument(
+          "assembleHeatKernelOperator: heat_time_scale must be empty or hold one positive finite value per point");
     return points;
   }
 
   bool sheet_;
   SheetTest coupled_;
   bool has_noise_;
+  bool local_;
   detail::RadiusGrid grid_;
-  double scale_ = 0.0, inv4t_ = 0.0, margin_ = 0.0;
-  std::vector<double> g_area_, g_normal_, g_noise_;
+  double scale_ = 0.0, inv4t_ = 0.0, margin_ = 0.0, t_ = 0.0, delta2_ = 0.0, correction_ = 1.0;
+  std::vector<double> g_area_, g_normal_, g_noise_, g_rho_;
 };
 
 } // namespace
@@ -432,7 +538,7 @@ private:
 LaplaceOperator
 assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
                            const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
-                           const OperatorParameters& parameters,
+                           const Eigen::VectorXd& heat_time_scale, const OperatorParameters& parameters,
                            SheetCoupling coupling, unsigned int num_threads, const ProgressCallback& progress)
 {
   const Eigen::Index N = points.cols();
@@ -440,7 +546,7 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   // the same grid queries), without storing the radius graph first. The graph (int + double per
   // edge) would double the peak: ~24 instead of ~12 bytes per nonzero, i.e. ~10 GB instead of
   // ~5 GB for a million uniformly random points (435 nonzeros per row).
-  const HeatKernelPairs pairs(points, normals, sheet_noise, areas, parameters, coupling); // validates
+  const HeatKernelPairs pairs(points, normals, sheet_noise, areas, heat_time_scale, parameters, coupling); // validates
   const int threads = static_cast<int>(resolveThreads(num_threads));
   const detail::RadiusGrid& grid = pairs.grid();
   const double r2 = pairs.squaredRadius();
@@ -514,7 +620,7 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
         const int j = c.index[k];
         if (diagonal < 0 && j > i)
           diagonal = out++;
-        const double w = pairs.weight(area_i, a.area[k], d2);
+        const double w = pairs.weight(a, si, k, area_i, d2);
         inner[out] = j;
         values[out] = -w;
         sum += w;
@@ -530,6 +636,7 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     progress(1.0);
   op.mass = areas;
   op.sheet_noise = sheet_noise;
+  op.heat_time_scale = heat_time_scale;
   op.parameters = parameters;
   op.parameters.type = OperatorType::kPbmhb;
   op.symmetric = true;
@@ -541,10 +648,11 @@ namespace detail {
 Eigen::VectorXd
 heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
                          const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
-                         const OperatorParameters& parameters, SheetCoupling coupling, const Eigen::MatrixXd& H,
+                         const Eigen::VectorXd& heat_time_scale, const OperatorParameters& parameters,
+                         SheetCoupling coupling, const Eigen::MatrixXd& H,
                          unsigned int num_threads)
 {
-  const HeatKernelPairs pairs(points, normals, sheet_noise, areas, parameters, coupling); // validates
+  const HeatKernelPairs pairs(points, normals, sheet_noise, areas, heat_time_scale, parameters, coupling); // validates
   if (H.rows() != points.cols())
     throw std::invalid_argument("heatKernelQuadraticForms: H must have one row per point");
   const int threads = static_cast<int>(resolveThreads(num_threads));
@@ -576,7 +684,7 @@ heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd&
         const double d2 = c.d2[k];
         if (c.index[k] <= i || !pairs.coupled(c, a, si, i, k))
           continue;
-        const double w = pairs.weight(area_i, a.area[k], d2);
+        const double w = pairs.weight(a, si, k, area_i, d2);
         const double* hj = rows.col(c.position[k]).data();
         for (Eigen::Index v = 0; v < n; ++v) {
           const double e = hi[v] - hj[v];

@@ -24,7 +24,7 @@ namespace detail {
 Eigen::VectorXd
 heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
                          const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
-                         const OperatorParameters& parameters, SheetCoupling coupling, const Eigen::MatrixXd& H,
+                         const Eigen::VectorXd& heat_time_scale, const OperatorParameters& parameters, SheetCoupling coupling, const Eigen::MatrixXd& H,
                          unsigned int num_threads = 0);
 
 } // namespace detail

@@ -36,7 +36,8 @@ extrapolateEigenvalues(const LaplaceOperator& op, const HarmonicBasis& basis, co
   const SheetCoupling coupling =
       op.parameters.normal_consistent ? SheetCoupling::kNormalConsistent : SheetCoupling::kEuclideanBall;
   const Eigen::VectorXd rayleigh = detail::heatKernelQuadraticForms(op.points, op.normals, op.sheet_noise, op.mass,
-                                                                    wide, coupling, basis.vectors); // h^T M h = 1
+                                                                    op.heat_time_scale, wide, coupling,
+                                                                    basis.vectors); // h^T M h = 1
   extrapolated.resize(basis.size());
   for (Eigen::Index i = 0; i < basis.size(); ++i)
     extrapolated(i) = std::max(0.0, 2.0 * basis.eigenvalues(i) - rayleigh(i));

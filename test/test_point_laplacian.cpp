@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <random>
 
@@ -254,4 +255,108 @@ TEST(PointLaplacian, ThreadCountDoesNotChangeTheOperator)
   ASSERT_EQ(a.stiffness.nonZeros(), b.stiffness.nonZeros());
   EXPECT_EQ(0, std::memcmp(a.stiffness.valuePtr(), b.stiffness.valuePtr(), sizeof(double) * a.stiffness.nonZeros()));
   EXPECT_EQ(0, std::memcmp(a.mass.data(), b.mass.data(), sizeof(double) * a.mass.size()));
+}
+
+// ---- local heat time (HeatKernelOptions::local_heat_time) ----
+
+// rho_i is the mean cell area of the 64 nearest points over h^2, ties with the 64th included: on
+// a lattice with two spacings (cell areas 1 and 4) it is exactly 1 and 4 deep inside each part, it
+// does not change bitwise when the points are permuted, and it is dimensionless (scale law).
+TEST(PointLaplacian, LocalHeatTimeScaleIsExactOrderAndScaleInvariant)
+{
+  std::vector<Eigen::Vector3d> p;
+  std::vector<double> a;
+  for (int x = 0; x < 20; ++x)
+    for (int y = 0; y < 40; ++y) {
+      p.emplace_back(x, y, 0.0);
+      a.push_back(1.0);
+    }
+  for (int x = 20; x <= 80; x += 2)
+    for (int y = 0; y < 40; y += 2) {
+      p.emplace_back(x, y, 0.0);
+      a.push_back(4.0);
+    }
+  const Eigen::Index N = static_cast<Eigen::Index>(p.size());
+  Eigen::Matrix3Xd points(3, N);
+  Eigen::VectorXd areas(N);
+  for (Eigen::Index i = 0; i < N; ++i) {
+    points.col(i) = p[i];
+    areas(i) = a[i];
+  }
+  const Eigen::VectorXd rho = estimateLocalHeatTimeScale(points, areas, 1.0);
+  for (Eigen::Index i = 0; i < N; ++i) {
+    if (p[i].x() <= 8.0 && p[i].y() >= 10.0 && p[i].y() <= 30.0)
+      EXPECT_EQ(rho(i), 1.0) << i;
+    if (p[i].x() >= 50.0 && p[i].y() >= 14.0 && p[i].y() <= 26.0)
+      EXPECT_EQ(rho(i), 4.0) << i;
+  }
+  // Reversed order: the same values, bit for bit (the lattice is full of distance ties).
+  Eigen::Matrix3Xd reversed(3, N);
+  Eigen::VectorXd reversed_areas(N);
+  for (Eigen::Index i = 0; i < N; ++i) {
+    reversed.col(i) = points.col(N - 1 - i);
+    reversed_areas(i) = areas(N - 1 - i);
+  }
+  const Eigen::VectorXd rho_reversed = estimateLocalHeatTimeScale(reversed, reversed_areas, 1.0);
+  for (Eigen::Index i = 0; i < N; ++i)
+    ASSERT_EQ(rho_reversed(i), rho(N - 1 - i)) << i;
+  // Lengths x 1e3, areas x 1e6, h x 1e3: rho unchanged (rounding only).
+  const Eigen::VectorXd rho_scaled = estimateLocalHeatTimeScale(points * 1e3, areas * 1e6, 1e3);
+  EXPECT_LT((rho_scaled - rho).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_THROW(estimateLocalHeatTimeScale(points, Eigen::VectorXd::Ones(N - 1), 1.0), std::invalid_argument);
+  EXPECT_THROW(estimateLocalHeatTimeScale(points, areas, 0.0), std::invalid_argument);
+}
+
+// A unit sphere whose upper hemisphere is 20 times denser than the lower one (3,150 points). With a
+// local heat time the operator keeps every exact identity, rho follows the density (1 above, 20
+// around the lower pole), and the first band comes out within 5 % of 2 although the sparse half
+// has only 150 points: raw lambda_1..3 measured 1.917-1.935 with the local t, 1.832-1.917 with one
+// global t (the default, which fails this bound).
+TEST(PointLaplacian, LocalHeatTimeFollowsADensityJump)
+{
+  const Cloud::Ptr cloud = hemispheresOfTwoDensities(6000, 300);
+  PointLaplacian<pcl::PointXYZ> global_t, local_t;
+  HeatKernelOptions options;
+  options.local_heat_time = true;
+  local_t.setHeatKernelOptions(options);
+  const LaplaceOperator g = defaultOperator(cloud, &global_t), l = defaultOperator(cloud, &local_t);
+  EXPECT_EQ(g.heat_time_scale.size(), 0); // the default is one t
+  ASSERT_EQ(l.heat_time_scale.size(), l.size());
+  std::vector<double> upper, lower;
+  for (Eigen::Index i = 0; i < l.size(); ++i) {
+    // Away from the equator by more than the 64 nearest points reach (0.9 on the sparse side).
+    if (l.points(2, i) > 0.2)
+      upper.push_back(l.heat_time_scale(i));
+    if (l.points(2, i) < -0.8)
+      lower.push_back(l.heat_time_scale(i));
+  }
+  std::nth_element(upper.begin(), upper.begin() + upper.size() / 2, upper.end());
+  std::nth_element(lower.begin(), lower.begin() + lower.size() / 2, lower.end());
+  EXPECT_NEAR(upper[upper.size() / 2], 1.0, 0.05);
+  EXPECT_NEAR(lower[lower.size() / 2], 20.0, 1.0);
+  // Exact identities.
+  const Eigen::SparseMatrix<double> St = l.stiffness.transpose();
+  ASSERT_EQ(St.nonZeros(), l.stiffness.nonZeros());
+  EXPECT_EQ(0, std::memcmp(St.valuePtr(), l.stiffness.valuePtr(), sizeof(double) * St.nonZeros()));
+  EXPECT_EQ(0, std::memcmp(St.innerIndexPtr(), l.stiffness.innerIndexPtr(), sizeof(int) * St.nonZeros()));
+  const Eigen::VectorXd row_sums = l.stiffness * Eigen::VectorXd::Ones(l.size());
+  EXPECT_LT(row_sums.cwiseAbs().maxCoeff(), 1e-12 * l.stiffness.diagonal().cwiseAbs().maxCoeff());
+  // The dense half no longer gets the sparse half's kernel width.
+  EXPECT_LT(l.stiffness.nonZeros(), g.stiffness.nonZeros());
+  const Eigen::VectorXd lambda = smallestEigenvalues(l, 5);
+  EXPECT_NEAR(lambda(0), 0.0, 1e-9);
+  for (int i = 1; i < 4; ++i)
+    EXPECT_NEAR(lambda(i), 2.0, 0.1) << i; // raw eigenvalues of the local operator
+  // Scale law with a local t: eigenvalues x 1 / s^2 (float rounding of the scaled cloud only).
+  PointLaplacian<pcl::PointXYZ> scaled_t;
+  scaled_t.setHeatKernelOptions(options);
+  const LaplaceOperator s = defaultOperator(transformed(*cloud, Eigen::Affine3d(Eigen::Scaling(10.0))), &scaled_t);
+  const Eigen::VectorXd lambda_scaled = smallestEigenvalues(s, 5);
+  for (int i = 1; i < 5; ++i)
+    EXPECT_NEAR(lambda_scaled(i) * 100.0, lambda(i), 1e-6 * lambda(i)) << i;
+  // An explicit t is one t by definition, whatever the option says.
+  PointLaplacian<pcl::PointXYZ> explicit_t;
+  explicit_t.setHeatKernelOptions(options);
+  explicit_t.setHeatTime(g.parameters.t);
+  EXPECT_EQ(defaultOperator(cloud, &explicit_t).heat_time_scale.size(), 0);
 }

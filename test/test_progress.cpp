@@ -158,12 +158,13 @@ TEST(Progress, AssemblyReportsFromBothPassesAndDoesNotChangeTheOperator)
   const double h = std::sqrt(areas(0));
   parameters.t = h * h;
   parameters.delta = 7.0 * h;
-  const LaplaceOperator plain = assembleHeatKernelOperator(points, normals, Eigen::VectorXd(), areas, parameters,
+  const LaplaceOperator plain = assembleHeatKernelOperator(points, normals, Eigen::VectorXd(), areas, Eigen::VectorXd(), parameters,
                                                            SheetCoupling::kNormalConsistent, 1);
   for (unsigned threads : {1u, 3u}) {
     Recorder rec;
     const LaplaceOperator with = assembleHeatKernelOperator(
-        points, normals, Eigen::VectorXd(), areas, parameters, SheetCoupling::kNormalConsistent, threads, rec.callback());
+        points, normals, Eigen::VectorXd(), areas, Eigen::VectorXd(), parameters, SheetCoupling::kNormalConsistent,
+        threads, rec.callback());
     const std::string what = "assembly, " + std::to_string(threads) + " thread(s)";
     rec.expectWellFormed(what);
     // Both passes report: some fractions below and some above one half.

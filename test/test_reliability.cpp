@@ -340,13 +340,7 @@ TEST(Reliability, DisconnectedComponentsOtherLayout)
 // until then; the assertion states the target, not what we get.
 TEST(Reliability, DISABLED_VeryDifferentDensitiesOnOneSurface)
 {
-  Cloud::Ptr cloud(new Cloud);
-  for (const auto& p : Cloud(*positions(makeSphere(6000, Sampling::kFibonacci))).points)
-    if (p.z > 0)
-      cloud->push_back(p);
-  for (const auto& p : Cloud(*positions(makeSphere(300, Sampling::kFibonacci))).points)
-    if (p.z <= 0)
-      cloud->push_back(p);
+  const Cloud::Ptr cloud = hemispheresOfTwoDensities(6000, 300);
   const Outcome o = harmonics(cloud, 4);
   ASSERT_TRUE(o.ok) << o.error;
   EXPECT_EQ(o.basis.component_count, 1);

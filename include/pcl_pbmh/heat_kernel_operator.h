@@ -63,6 +63,25 @@ struct HeatKernelOptions
   double moment_tolerance = 0.025;
   /// Automatic rule: number of points on which the moments are measured (deterministic stride).
   int moment_samples = 2000;
+  /// Automatic and relative rules: let the heat time follow the local sampling density,
+  /// t_i = t rho_i with rho_i = local mean cell area / h^2 (estimateLocalHeatTimeScale), and couple
+  /// i and j with t_ij = t (rho_i + rho_j) / 2 and cutoff delta_ij = delta sqrt((rho_i + rho_j) / 2).
+  /// Why this is still a Laplacian: the kernel G_t(r) / t has a second moment independent of t, so
+  /// a symmetric, slowly varying t_ij adds no first-order drift term (the derivative of that moment
+  /// with respect to t vanishes); S stays symmetric, positive semidefinite, with S 1 = 0.
+  /// Off by default, because it measured better only where the density really varies (docs/
+  /// OPERATOR.md, "Local heat time"): a unit sphere whose hemispheres differ 20:1 in density
+  /// (12,600 points) has its worst band-1..3 error (extrapolated) go from 2.1 % to 1.2 % with 43 %
+  /// fewer nonzeros; 5:1 from 0.42 % to 0.30 %; but uniformly random clouds get 1.5x the nonzeros
+  /// and mixed accuracy (4,000 points: 1.0 % -> 1.4 %; 16,000: 0.38 % -> 0.12 %): their density
+  /// fluctuates on the kernel's own scale and the moment rule then picks a wider kernel. The "corrected" eigenvalues use the single reference
+  /// t and are not meaningful with a local t (the extrapolated ones are). Explicit and paper rules
+  /// always use one t.
+  bool local_heat_time = false;
+  /// Number of nearest points (self included) whose mean cell area sets rho_i. 64 points cover a
+  /// radius of ~4.5 local spacings (about the kernel's reach at t = h^2) and average the cell-area
+  /// noise of an irregular cloud down to ~7 %; 16 followed a density jump more closely but was noisier.
+  int local_heat_time_neighbours = 64;
 };
 
 /** \brief Record of how the automatic rule decided (one entry per candidate tried). */
@@ -77,6 +96,16 @@ struct HeatTimeSelection
 /** \brief Sampling spacing h = sqrt(median cell area) (robust to a few huge or tiny cells). */
 double
 spacingFromAreas(const Eigen::VectorXd& areas);
+
+/** \brief Per-point heat-time factor rho_i (HeatKernelOptions::local_heat_time): the mean cell
+ *  area of the `neighbours` nearest points of i (self included; every point tied with the last one
+ *  is included too, so the result does not depend on the point order) divided by h^2. 1 on a
+ *  uniform cloud; dimensionless, so scale, rotation and translation invariant.
+ * \param[in] points 3 x N (finite), areas N (> 0), spacing h > 0 (spacingFromAreas)
+ * \return N values > 0 */
+Eigen::VectorXd
+estimateLocalHeatTimeScale(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& areas, double spacing,
+                           int neighbours = 64, unsigned int num_threads = 0);
 
 /** \brief Per-point noise of the sheet: RMS over the neighbours within 2h of the chord's offset from
  *  the tangent planes that the turning of the normals does not explain (0 on a smooth sheet,
@@ -107,17 +136,20 @@ estimateSheetNoise(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& norma
  */
 void
 selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
-                           const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas, double spacing,
+                           const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
+                           const Eigen::VectorXd& heat_time_scale, double spacing,
                            double paper_epsilon, const HeatKernelOptions& options, OperatorParameters& parameters,
                            HeatTimeSelection* selection = nullptr);
 
 /** \brief Assemble the PB-MHB operator S = -Q, M = B = diag(A) (paper eq. 3.5-3.7):
  *  Q_ij = kappa A_i A_j exp(-|p_i - p_j|^2 / 4t) / (4 pi t^2) for coupled pairs within delta,
- *  Q_ii = -sum_j Q_ij, kappa = parameters.cutoff_correction.
+ *  Q_ii = -sum_j Q_ij, kappa = parameters.cutoff_correction. With a heat_time_scale rho, t and
+ *  delta^2 of a pair are parameters.t and parameters.delta^2 times (rho_i + rho_j) / 2.
  * \param[in] points 3 x N (finite)
  * \param[in] normals 3 x N unit normals (any orientation); only read for kNormalConsistent
  * \param[in] sheet_noise N values from estimateSheetNoise (empty = 0); only read for kNormalConsistent
  * \param[in] areas N cell areas > 0
+ * \param[in] heat_time_scale N factors rho_i > 0 (estimateLocalHeatTimeScale), or empty for one t
  * \param[in] parameters t, delta, ... (from selectHeatKernelParameters)
  * \param[in] coupling pair rule
  * \param[in] num_threads 0 = all cores; the result is bit-identical for any count
@@ -129,7 +161,7 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
 LaplaceOperator
 assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
                            const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
-                           const OperatorParameters& parameters,
+                           const Eigen::VectorXd& heat_time_scale, const OperatorParameters& parameters,
                            SheetCoupling coupling, unsigned int num_threads = 0,
                            const ProgressCallback& progress = ProgressCallback());
 

@@ -43,8 +43,10 @@ struct OperatorParameters
 {
   OperatorType type = OperatorType::kPbmhb;
   ParameterRule rule = ParameterRule::kAutomatic;
-  double t = 0.0;       ///< heat time, squared input units (0 for graph Laplacians)
-  double delta = 0.0;   ///< neighbourhood / kernel cutoff radius, input units
+  /// heat time, squared input units (0 for graph Laplacians); with a local heat time
+  /// (LaplaceOperator::heat_time_scale) the value at the median spacing h
+  double t = 0.0;
+  double delta = 0.0;   ///< neighbourhood / kernel cutoff radius, input units (at h, as t)
   double spacing = 0.0; ///< sampling spacing h = sqrt(median Voronoi area), input units
   /// Factor applied to the kernel so its truncated second moment equals the untruncated one
   /// (1 / (1 - e^-u (1 + u)), u = delta^2 / 4t); 1 when no correction was applied.
@@ -81,6 +83,9 @@ struct LaplaceOperator
   Eigen::Matrix3Xd points;
   Eigen::Matrix3Xd normals; ///< unit normals, 3 x N (any orientation)
   Eigen::VectorXd sheet_noise; ///< per-point sheet noise used by the coupling rule (N, or empty)
+  /// Per-point heat-time factor rho (PB-MHB with a local heat time: t_i = parameters.t * rho_i, a
+  /// pair uses t (rho_i + rho_j) / 2; N values), or empty when one t is used for every pair.
+  Eigen::VectorXd heat_time_scale;
 
   /// Number of points.
   Eigen::Index

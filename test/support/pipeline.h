@@ -32,6 +32,21 @@ positions(const ShapeSample& shape)
   return cloud;
 }
 
+/// A unit sphere of two densities: the upper hemisphere (z > 0) of an n_upper-point Fibonacci
+/// sphere and the lower one (z <= 0) of an n_lower-point one.
+inline Cloud::Ptr
+hemispheresOfTwoDensities(std::size_t n_upper, std::size_t n_lower)
+{
+  Cloud::Ptr cloud(new Cloud);
+  for (const auto& p : positions(makeSphere(n_upper, Sampling::kFibonacci))->points)
+    if (p.z > 0)
+      cloud->push_back(p);
+  for (const auto& p : positions(makeSphere(n_lower, Sampling::kFibonacci))->points)
+    if (p.z <= 0)
+      cloud->push_back(p);
+  return cloud;
+}
+
 /// Apply an affine map to every point (in double, rounded once to float).
 inline Cloud::Ptr
 transformed(const Cloud& cloud, const Eigen::Affine3d& map)

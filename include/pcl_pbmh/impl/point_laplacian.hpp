@@ -131,7 +131,16 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
         (type_ == OperatorType::kPbmhb && options_.coupling == SheetCoupling::kNormalConsistent)
             ? estimateSheetNoise(points, normals, h, threads_)
             : Eigen::VectorXd();
-    selectHeatKernelParameters(points, normals, sheet_noise, areas, h, max_radius, options_, parameters, &selection_);
+    // A local heat time only where t is defined relative to the spacing (automatic, relative):
+    // an explicit t or the paper's t(eps) is one number by definition.
+    const bool local_t = type_ == OperatorType::kPbmhb && options_.local_heat_time &&
+                         (options_.rule == ParameterRule::kAutomatic ||
+                          options_.rule == ParameterRule::kRelativeToSpacing);
+    const Eigen::VectorXd heat_time_scale =
+        local_t ? estimateLocalHeatTimeScale(points, areas, h, options_.local_heat_time_neighbours, threads_)
+                : Eigen::VectorXd();
+    selectHeatKernelParameters(points, normals, sheet_noise, areas, heat_time_scale, h, max_radius, options_,
+                               parameters, &selection_);
     if (!(parameters.t > 0.0) || !(parameters.delta > 0.0) || !std::isfinite(parameters.t) ||
         !std::isfinite(parameters.delta))
       return fail("heat time t and cutoff delta must be positive and finite");
@@ -147,11 +156,12 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
       ProgressCallback assembly_progress;
       if (progress_)
         assembly_progress = [this](double fraction) { progress("assembly", fraction); };
-      LaplaceOperator built = assembleHeatKernelOperator(points, normals, sheet_noise, areas, parameters,
-                                                         options_.coupling, threads_, assembly_progress);
+      LaplaceOperator built = assembleHeatKernelOperator(points, normals, sheet_noise, areas, heat_time_scale,
+                                                         parameters, options_.coupling, threads_, assembly_progress);
       op.stiffness.swap(built.stiffness);
       op.mass.swap(built.mass);
       op.sheet_noise.swap(built.sheet_noise);
+      op.heat_time_scale.swap(built.heat_time_scale);
       op.parameters = built.parameters;
       op.symmetric = built.symmetric;
     }
