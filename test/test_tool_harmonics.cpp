@@ -529,6 +529,7 @@ TEST_F(HarmonicsTools, HarmonicsFailurePaths)
       q("s.pcd") + o + " -load_basis " + q("bad.pbmh"),
       q("other.pcd") + o + " -load_basis " + q("b.pbmh"),  // basis of another cloud size
       q("s.pcd") + o + " -load_basis " + q("b.pbmh") + " -fields 6",
+      q("s.pcd") + o + " -local_t -t 0.01",                 // an explicit t is one t
   };
   for (const auto& args : bad) {
     SCOPED_TRACE(args);
@@ -584,6 +585,19 @@ TEST_F(HarmonicsTools, HelpShowsDefaults)
 // =================================================================================================
 // pcl_pbmh_laplacian
 // =================================================================================================
+
+// -local_t builds the operator with a local heat time and says so (range of rho); without it no
+// such line is printed (one t, the default).
+TEST_F(HarmonicsTools, LaplacianLocalHeatTimeIsReported)
+{
+  writeShape("s.pcd", pcl_pbmh::makeSphere(1500, pcl_pbmh::Sampling::kNonUniform), false);
+  ASSERT_EQ(run("pcl_pbmh_laplacian", q("s.pcd") + " -local_t"), 0) << err_;
+  EXPECT_NE(out_.find("local heat time: t_i = t rho_i, rho "), std::string::npos) << out_;
+  ASSERT_EQ(run("pcl_pbmh_laplacian", q("s.pcd")), 0) << err_;
+  EXPECT_EQ(out_.find("local heat time"), std::string::npos) << out_;
+  expectOneLineError(run("pcl_pbmh_laplacian", q("s.pcd") + " -local_t -t 0.01"));
+  EXPECT_NE(err_.find("-local_t"), std::string::npos) << err_;
+}
 
 TEST_F(HarmonicsTools, LaplacianMatrixMarketFilesEqualTheOperator)
 {

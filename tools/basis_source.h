@@ -27,7 +27,7 @@ namespace tools {
 inline std::vector<std::string>
 basisComputeOptions()
 {
-  return {"-n", "-t", "-delta", "-t_factor", "-operator", "-threads", "-memory_limit", "-estimate_normals"};
+  return {"-n", "-t", "-delta", "-t_factor", "-operator", "-threads", "-memory_limit", "-estimate_normals", "-local_t"};
 }
 
 /** \brief The value options of a basis source: -basis, -n, -memory_limit and the operator
@@ -50,11 +50,11 @@ withBasisValueOptions(std::vector<std::string> own)
   return own;
 }
 
-/** \brief The switches of a basis source (-estimate_normals). */
+/** \brief The switches of a basis source (the operator's: -estimate_normals, -local_t). */
 inline std::vector<std::string>
 basisSwitches()
 {
-  return {"-estimate_normals"};
+  return operatorSwitches();
 }
 
 /** \brief Whether a saved basis belongs to a cloud: the cloud's size and one row per finite

@@ -41,7 +41,7 @@ constexpr int kEigenvaluesShown = 8;
 const std::vector<std::string> kValueOptions = {"-n",         "-eigenvalues", "-basis",   "-fields",
                                                 "-load_basis", "-t",          "-delta",   "-t_factor",
                                                 "-operator",   "-report",     "-threads", "-memory_limit"};
-const std::vector<std::string> kSwitches = {"-estimate_normals"};
+const std::vector<std::string> kSwitches = operatorSwitches();
 /// Options that only make sense when the basis is computed here (refused with -load_basis): those
 /// of the on-the-fly basis of pcl_pbmh_filter / pcl_pbmh_salient, and -basis (saving it).
 const std::vector<std::string> kComputeOnly = [] {
@@ -285,6 +285,7 @@ main(int argc, char** argv)
     if (!load_mode) {
       print_info("nonzeros per row ");
       print_value("%.1f\n", static_cast<double>(op.stiffness.nonZeros()) / static_cast<double>(op.size()));
+      printLocalHeatTime(op.heat_time_scale);
       std::size_t invalid = 0;
       for (int s = 1; s < kCellStatusCount; ++s)
         invalid += s == static_cast<int>(CellStatus::kNonFinite) ? 0 : status[s];

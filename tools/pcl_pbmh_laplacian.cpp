@@ -32,7 +32,7 @@ using pcl::console::print_value;
 
 const std::vector<std::string> kValueOptions = {"-stiffness", "-mass",     "-operator", "-t",
                                                 "-delta",     "-t_factor", "-threads"};
-const std::vector<std::string> kSwitches = {"-estimate_normals"};
+const std::vector<std::string> kSwitches = operatorSwitches();
 
 void
 printHelp(const char* prog)
@@ -255,6 +255,7 @@ main(int argc, char** argv)
     printKernelParameters(p);
     print_info("\nnonzeros per row ");
     print_value("%.1f\n", static_cast<double>(op.stiffness.nonZeros()) / static_cast<double>(std::max<Eigen::Index>(N, 1)));
+    printLocalHeatTime(op.heat_time_scale);
     if (outputs.empty())
       print_info("nothing written (no -stiffness, -mass or -apply)\n");
   }

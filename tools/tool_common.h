@@ -1625,8 +1625,16 @@ struct OperatorChoice
   bool relative = false; ///< -t_factor given: t = t_factor h^2
   double t_factor = 0.5;
   bool estimate_normals = false; ///< -estimate_normals: ignore the input's normals
+  bool local_t = false;          ///< -local_t: heat time following the local density (HeatKernelOptions::local_heat_time)
   unsigned int threads = 0;      ///< -threads, 0 = all cores
 };
+
+/** \brief The operator options that take no value (-estimate_normals, -local_t). */
+inline std::vector<std::string>
+operatorSwitches()
+{
+  return {"-estimate_normals", "-local_t"};
+}
 
 /** \brief The operator options that take a value (for checkOptions / positionalArguments). */
 inline std::vector<std::string>
@@ -1645,6 +1653,7 @@ printOperatorOptionsHelp()
   print_info("  -delta D            explicit kernel cutoff (with -t), input units  [");
   print_value("%g", HeatKernelOptions().cutoff_factor);
   print_info(" sqrt(t)]\n  -t_factor F         heat time relative to the sampling spacing: t = F h^2  [automatic]\n");
+  print_info("  -local_t            heat time following the local sampling density (off: one t; docs/OPERATOR.md)\n");
   print_info("  -estimate_normals   ignore normals in the input and estimate them\n");
   print_info("  -threads T          threads, 0 = all cores (results do not depend on it)  [");
   print_value("0");
@@ -1659,6 +1668,7 @@ inline bool
 parseOperatorChoice(int argc, char** argv, bool symmetric_only, OperatorChoice& c, std::string& error)
 {
   c.estimate_normals = pcl::console::find_switch(argc, argv, "-estimate_normals");
+  c.local_t = pcl::console::find_switch(argc, argv, "-local_t");
   std::string op_name;
   if (parseString(argc, argv, "-operator", op_name) == ParseResult::kOk) {
     if (!parseOperatorType(op_name, c.type)) {
@@ -1687,6 +1697,10 @@ parseOperatorChoice(int argc, char** argv, bool symmetric_only, OperatorChoice& 
   }
   if (factor_given == ParseResult::kOk && t_given == ParseResult::kOk) {
     error = "options -t and -t_factor exclude each other";
+    return false;
+  }
+  if (c.local_t && t_given == ParseResult::kOk) {
+    error = "options -t and -local_t exclude each other (an explicit heat time is one t)";
     return false;
   }
   c.explicit_t = t_given == ParseResult::kOk;
@@ -1735,6 +1749,11 @@ buildOperatorWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
   if (normals)
     laplacian.setInputNormals(normals);
   laplacian.setOperatorType(c.type);
+  if (c.local_t) {
+    HeatKernelOptions options = laplacian.getHeatKernelOptions();
+    options.local_heat_time = true;
+    laplacian.setHeatKernelOptions(options);
+  }
   if (c.explicit_t)
     laplacian.setHeatTime(c.t, c.delta);
   else if (c.relative)
@@ -1808,6 +1827,19 @@ printKernelParameters(const OperatorParameters& p)
   if (p.spacing > 0.0 && p.t > 0.0)
     pcl::console::print_info("  (t = %.3g h^2, delta = %.3g sqrt(t))", p.t / (p.spacing * p.spacing),
                              p.delta / std::sqrt(p.t));
+}
+
+/** \brief "local heat time: t_i = t rho_i, rho A to B" and a newline, if the operator has a local
+ *  heat time (LaplaceOperator::heat_time_scale not empty); nothing otherwise. */
+inline void
+printLocalHeatTime(const Eigen::VectorXd& heat_time_scale)
+{
+  if (heat_time_scale.size() == 0)
+    return;
+  pcl::console::print_info("local heat time: t_i = t rho_i, rho ");
+  pcl::console::print_value("%.3g", heat_time_scale.minCoeff());
+  pcl::console::print_info(" to ");
+  pcl::console::print_value("%.3g\n", heat_time_scale.maxCoeff());
 }
 
 } // namespace tools
