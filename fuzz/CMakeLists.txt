@@ -67,3 +67,16 @@ target_link_options(fuzz_pcd_harmonics_replay PRIVATE ${PCL_PBMH_FUZZ_SANITIZERS
 add_executable(fuzz_make_corpus make_corpus.cpp)
 target_link_libraries(fuzz_make_corpus PRIVATE pcl_pbmh_fuzzlib)
 target_link_options(fuzz_make_corpus PRIVATE ${PCL_PBMH_FUZZ_SANITIZERS})
+
+# The reliability tests (test/test_reliability.cpp: bad input, degenerate geometry, memory guard)
+# on the same instrumented library: the sanitizer test subset that CI runs (`scripts/fuzz.sh
+# --tests`), at the cost of one more executable instead of a second instrumented build. The full
+# suite under ASan + UBSan is scripts/sanitize.sh (docs/RELIABILITY.md). The sources the fuzz
+# target does not need are compiled into this executable only.
+find_package(GTest REQUIRED)
+set(PCL_PBMH_OFF_PATH_SOURCES ${PCL_PBMH_ROOT}/src/colormap.cpp ${PCL_PBMH_ROOT}/src/salient_points.cpp
+                              ${PCL_PBMH_ROOT}/src/spectral_transform.cpp)
+add_executable(sanitized_reliability ${PCL_PBMH_ROOT}/test/test_reliability.cpp ${PCL_PBMH_OFF_PATH_SOURCES})
+target_include_directories(sanitized_reliability PRIVATE ${PCL_PBMH_ROOT}/test)
+target_link_libraries(sanitized_reliability PRIVATE pcl_pbmh_fuzzlib GTest::gtest GTest::gtest_main)
+target_link_options(sanitized_reliability PRIVATE ${PCL_PBMH_FUZZ_SANITIZERS})

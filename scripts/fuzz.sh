@@ -4,6 +4,8 @@
 # Usage: scripts/fuzz.sh [SECONDS]          fuzz for SECONDS (default 120), then stop
 #        scripts/fuzz.sh --replay FILE...   run the target once on each FILE (a crash artifact)
 #        scripts/fuzz.sh --make-corpus      regenerate the seed corpus fuzz/corpus/ from code
+#        scripts/fuzz.sh --tests            the reliability tests (test/test_reliability.cpp) on the
+#                                           same instrumented library: CI's sanitizer test subset
 #
 # Steps: install clang and its runtime (libFuzzer, sanitizers) if missing; build fuzz/ with clang
 # (-fsanitize=fuzzer,address,undefined) in PCL_PBMH_FUZZ_BUILD_DIR (default build-fuzz), only the
@@ -44,6 +46,7 @@ fi
 case "${1:-}" in
   --make-corpus) target=fuzz_make_corpus ;;
   --replay) target=fuzz_pcd_harmonics_replay ;;
+  --tests) target=sanitized_reliability ;;
   *) target=fuzz_pcd_harmonics ;;
 esac
 start=$(date +%s)
@@ -63,6 +66,14 @@ case "${1:-}" in
   --replay)
     shift
     exec "${build_dir}/fuzz_pcd_harmonics_replay" "$@"
+    ;;
+  --tests)
+    echo "[fuzz] reliability tests under ASan + UBSan (build took $((built - start)) s)"
+    # Any sanitizer report aborts the executable (abort_on_error, -fno-sanitize-recover): the
+    # script fails with it, as it does on a failing test.
+    "${build_dir}/sanitized_reliability" --gtest_brief=1
+    echo "[fuzz] reliability tests clean under ASan + UBSan ($(($(date +%s) - built)) s)"
+    exit 0
     ;;
 esac
 seconds="${1:-120}"

@@ -2,17 +2,19 @@
 # Quick start, command 2: install missing Debian packages, build (Release) and run the whole
 # test suite with ctest; then a bounded libFuzzer run of the PCD -> harmonics path (issue 8):
 # scripts/fuzz.sh builds the library with clang, ASan + UBSan and fuzzer instrumentation, replays
-# the seed corpus and fuzzes for PCL_PBMH_FUZZ_SECONDS. Exits non-zero when any step or any test
-# fails, when no test ran, or when the fuzzer finds something (crash, sanitizer report, broken
-# contract, hang). Run from anywhere; as root on a fresh Debian 12 (see scripts/install_deps.sh).
+# the seed corpus and fuzzes for PCL_PBMH_FUZZ_SECONDS; then the reliability tests on that same
+# instrumented library (scripts/fuzz.sh --tests: CI's sanitizer test subset, one more executable).
+# Exits non-zero when any step or any test fails, when no test ran, or when the fuzzer or a
+# sanitizer finds something (crash, sanitizer report, broken contract, hang). Run from anywhere;
+# as root on a fresh Debian 12 (see scripts/install_deps.sh).
 #
-# The ASan + UBSan test subset (scripts/sanitize.sh --ci) is not run by default: it does not fit
-# CI's time budget on 2 cores next to the rest (measured, docs/RELIABILITY.md); set
-# PCL_PBMH_SANITIZE_SUBSET=1 to add it after the fuzz run.
+# The larger ASan + UBSan test subset (scripts/sanitize.sh --ci: a second, gcc-instrumented build)
+# is not run by default: it does not fit CI's time budget on 2 cores next to the rest (measured,
+# docs/RELIABILITY.md); set PCL_PBMH_SANITIZE_SUBSET=1 to add it at the end.
 #
 # Environment: PCL_PBMH_BUILD_DIR (default: build), PCL_PBMH_JOBS (default: nproc),
 #              PCL_PBMH_SKIP_DEPS=1 to skip the package steps,
-#              PCL_PBMH_SKIP_SANITIZERS=1 to skip the fuzz run (and the subset), for local use,
+#              PCL_PBMH_SKIP_SANITIZERS=1 to skip the fuzz run and the sanitizer tests, for local use,
 #              PCL_PBMH_FUZZ_SECONDS (default: 60), PCL_PBMH_SANITIZE_SUBSET=1 (see above).
 #              The fuzz and sanitizer builds use build-fuzz/ and build-asan/ (see those scripts).
 set -euo pipefail
@@ -44,6 +46,9 @@ echo "[quickstart_test] bounded fuzz run (clang, ASan + UBSan): scripts/fuzz.sh 
 PCL_PBMH_JOBS="${jobs}" bash scripts/fuzz.sh "${fuzz_seconds}"
 t2=$(date +%s)
 echo "[quickstart_test] fuzz run passed ($((t2 - t1)) s)"
+echo "[quickstart_test] reliability tests under ASan + UBSan: scripts/fuzz.sh --tests"
+PCL_PBMH_JOBS="${jobs}" PCL_PBMH_SKIP_DEPS=1 bash scripts/fuzz.sh --tests
+t2=$(date +%s)
 
 if [[ "${PCL_PBMH_SANITIZE_SUBSET:-0}" == "1" ]]; then
   echo "[quickstart_test] ASan + UBSan test subset: scripts/sanitize.sh --ci"

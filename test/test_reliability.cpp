@@ -334,18 +334,32 @@ TEST(Reliability, DisconnectedComponentsOtherLayout)
   checkThreeSpheres({0.0, 4.0, -5.0});
 }
 
-// Very different densities in one cloud: one sphere, 20x denser on its upper half. One component
-// (checked with the use-after-free above fixed), but the first band comes out at 1.764, 12 % low:
-// one global heat time cannot serve a 20:1 density jump (a per-point t is future work). Disabled
-// until then; the assertion states the target, not what we get.
-TEST(Reliability, DISABLED_VeryDifferentDensitiesOnOneSurface)
+// Very different densities in one cloud: one sphere, 20x denser on its upper half (150 points on
+// the lower one). One component either way. With the default (one global heat time) the first band
+// comes out 6-12 % low (1.764-1.889 measured) and the automatic rule says it could not resolve the
+// cloud (HeatTimeSelection::converged = false, a warning). With the local heat time
+// (HeatKernelOptions::local_heat_time) the band is within 10 % of 2 (1.843-1.929 measured).
+TEST(Reliability, VeryDifferentDensitiesOnOneSurface)
 {
   const Cloud::Ptr cloud = hemispheresOfTwoDensities(6000, 300);
-  const Outcome o = harmonics(cloud, 4);
-  ASSERT_TRUE(o.ok) << o.error;
-  EXPECT_EQ(o.basis.component_count, 1);
+  HarmonicBasis basis;
+  auto global_t = harmonicsObject(cloud, 4);
+  testing::internal::CaptureStderr();
+  ASSERT_TRUE(global_t->compute(basis)) << global_t->getLastError();
+  testing::internal::GetCapturedStderr();
+  EXPECT_EQ(basis.component_count, 1);
+  EXPECT_FALSE(global_t->getLaplacian().getHeatTimeSelection().converged);
+
+  auto local_t = harmonicsObject(cloud, 4);
+  HeatKernelOptions options;
+  options.local_heat_time = true;
+  local_t->getLaplacian().setHeatKernelOptions(options);
+  testing::internal::CaptureStderr();
+  ASSERT_TRUE(local_t->compute(basis)) << local_t->getLastError();
+  testing::internal::GetCapturedStderr();
+  EXPECT_EQ(basis.component_count, 1);
   for (int i = 1; i < 4; ++i)
-    EXPECT_NEAR(o.basis.reportedEigenvalues()(i), 2.0, 0.2) << i;
+    EXPECT_NEAR(basis.reportedEigenvalues()(i), 2.0, 0.2) << i;
 }
 
 // Three components whose spacings differ 3.5x: one global heat time cannot resolve the coarsest

@@ -37,11 +37,15 @@ positions(const ShapeSample& shape)
 inline Cloud::Ptr
 hemispheresOfTwoDensities(std::size_t n_upper, std::size_t n_lower)
 {
+  // The generated clouds are held in locals: `for (p : positions(...)->points)` would iterate over
+  // a cloud already destroyed (the range-for keeps only the member alive, not the shared_ptr).
+  const Cloud::Ptr upper = positions(makeSphere(n_upper, Sampling::kFibonacci));
+  const Cloud::Ptr lower = positions(makeSphere(n_lower, Sampling::kFibonacci));
   Cloud::Ptr cloud(new Cloud);
-  for (const auto& p : positions(makeSphere(n_upper, Sampling::kFibonacci))->points)
+  for (const auto& p : upper->points)
     if (p.z > 0)
       cloud->push_back(p);
-  for (const auto& p : positions(makeSphere(n_lower, Sampling::kFibonacci))->points)
+  for (const auto& p : lower->points)
     if (p.z <= 0)
       cloud->push_back(p);
   return cloud;
