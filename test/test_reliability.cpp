@@ -15,6 +15,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -573,4 +574,42 @@ TEST(Reliability, InvalidHeatTimeIsAnError)
     EXPECT_NE(mh->getLastError().find("heat time t and cutoff delta must be positive and finite"), std::string::npos)
         << mh->getLastError();
   }
+}
+
+// ---- fuzzer findings ----
+
+// Found by the CI fuzz run (2026-12-13): a 12 x 10 organized grid (spacing 0.1 on the saddle
+// z = 1 + x y, with NaN holes) with one point moved 2e8 away. The far point was fetched while the
+// boundary cells grew their neighbourhoods and its bisector closed every boundary cell facing it:
+// areas up to 1e9 instead of ~1e-2, masses spanning 17 orders, and the dense solver's first
+// eigenvalue came out 3.7e-6 instead of 0 (the second of the two zeros at 0.17). The boundary
+// reach (VoronoiAreaEstimation: neighbours beyond 8 x the 15th neighbour's distance do not clip)
+// keeps those cells open, so they are closed at the site. The stray point is its own component.
+TEST(Reliability, FuzzRegressionFarOutlierDoesNotInflateBoundaryCells)
+{
+  Cloud::Ptr grid(new Cloud(12, 10));
+  for (int j = 0; j < 10; ++j)
+    for (int i = 0; i < 12; ++i) {
+      const float x = 0.1f * i, y = 0.1f * j;
+      (*grid)(i, j) = (i * 7 + j * 3) % 5 == 0 ? pcl::PointXYZ(kNaN, kNaN, kNaN) : pcl::PointXYZ(x, y, 1.0f + x * y);
+    }
+  grid->is_dense = false;
+  const Outcome clean = harmonics(grid, 4);
+  (*grid)(6, 0).y = -2.1417e8f; // the stray point
+  const Outcome o = harmonics(grid, 4);
+  ASSERT_TRUE(clean.ok) << clean.error;
+  ASSERT_TRUE(o.ok) << o.error;
+  EXPECT_EQ(clean.basis.component_count, 1);
+  EXPECT_EQ(o.basis.component_count, 2);
+  // Every cell of the grid keeps a grid-sized area (full cells are 0.01 x the saddle's stretch).
+  const Eigen::Index stray = std::find(o.basis.point_indices.begin(), o.basis.point_indices.end(), 6) -
+                             o.basis.point_indices.begin();
+  for (Eigen::Index r = 0; r < o.basis.mass.size(); ++r)
+    if (r != stray)
+      EXPECT_LT(o.basis.mass(r), 0.05) << "row " << r;
+  // Two exact-enough zeros, then the grid's own spectrum: the stray point changes nothing else
+  // beyond the heat time it shifts.
+  EXPECT_LE(o.basis.eigenvalues(1), 1e-9 * o.basis.eigenvalues(3));
+  EXPECT_GT(o.basis.eigenvalues(2), 1.0);
+  EXPECT_NEAR(o.basis.eigenvalues(2), clean.basis.eigenvalues(1), 0.1 * clean.basis.eigenvalues(1));
 }

@@ -73,6 +73,16 @@ struct MinUnionFind
 constexpr int kClusterQueryFactor = 16;
 // In radius mode the ball doubles at most this many times.
 constexpr int kMaxRadiusDoublings = 6;
+// Boundary reach, in units of the distance of the (k-1)-th nearest non-duplicate neighbour (k the
+// first query size, 16 by default: ~2.3 spacings away). Neighbours beyond it do not clip. In an
+// (eps, s eps)-sample every cell lies within eps of its site (Lemma 1.1), so an interior cell never
+// needs a point that far (its certificate needs those within 2 r_max, a few spacings); a cell that
+// only such a point could close has no sample around it on that side: the cloud ends there (its
+// boundary, a hole) and a lone stray point far beyond does not make it an interior cell. Without
+// the reach, one outlier 2e8 away (found by the fuzzer) closed every boundary cell facing it, with
+// areas up to 1e9 instead of 1e-2, and the spectrum was lost in that mass range. 8 leaves a factor
+// of ~4 over the widest certificate of a random cloud's interior cells.
+constexpr double kBoundaryReach = 8.0;
 
 } // namespace detail
 
@@ -371,14 +381,27 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computePoint(int i,
     const Eigen::Vector3d u = normal.cross(Eigen::Vector3d::Unit(axis)).normalized();
     const Eigen::Vector3d v = normal.cross(u);
 
-    // Start box: twice the farthest fetched neighbour. A cell reaching the box is farther than
-    // any certificate could ever allow at this neighbourhood size.
-    const double box = std::max(2.0 * std::sqrt(s.neighbours.back().d2), min_box);
+    // Neighbours beyond the boundary reach (see detail::kBoundaryReach) do not clip. It is measured
+    // from the (k-1)-th neighbour only once that many are fetched (a radius query may hold fewer:
+    // a close pair's distance is no spacing); until then there is no reach. Radius mode has no k:
+    // the default k (16) sets the rank.
+    const std::size_t kth = static_cast<std::size_t>(std::max((k_start > 0 ? k_start : 16) - 1, 1));
+    const double reach2 = s.neighbours.size() >= kth
+                              ? detail::kBoundaryReach * detail::kBoundaryReach * s.neighbours[kth - 1].d2
+                              : std::numeric_limits<double>::infinity();
+    // Start box: twice the farthest fetched neighbour (within the reach). A cell reaching the box
+    // is farther than any certificate could ever allow at this neighbourhood size.
+    const double box = std::max(2.0 * std::sqrt(std::min(s.neighbours.back().d2, reach2)), min_box);
     TangentVoronoiCell& cell = s.cell;
     cell.reset(box);
     bool certified = false;
+    bool beyond_reach = false; // a fetched neighbour lies beyond the reach: nothing more can clip
     double prev_d2 = -1.0;
     for (const Neighbour& nb : s.neighbours) {
+      if (nb.d2 > reach2) {
+        beyond_reach = true;
+        break;
+      }
       // Stop between (never inside) groups of equal distance: every point nearer than this one
       // has been clipped and none of the rest is nearer than 2 r_max in 3D.
       if (nb.d2 > prev_d2 && 4.0 * cell.maxVertexDistanceSquared() <= nb.d2) {
@@ -399,8 +422,8 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computePoint(int i,
       cell.clipBisector(x, y, nb.index);
     }
     if (!certified) {
-      if (!more)
-        certified = true; // the whole cloud was clipped
+      if (!more || beyond_reach)
+        certified = true; // the whole cloud, or everything within the reach, was clipped
       else {
         const double horizon = std::sqrt(horizon2) - c_shift;
         certified = horizon > 0.0 && 4.0 * cell.maxVertexDistanceSquared() <= horizon * horizon;
