@@ -5,7 +5,7 @@
  *                  [--stages knn,areas,parameters,operator,basis,transform] [--threads T]
  *                  [--csv FILE] [--json FILE] [--no-extrapolate] [--global-t] [--factorization cholmod|eigen]
  *                  [--method block|spectra] [--block-size B]
- *                  [--t-factor C] [--cutoff C] [--tolerance TOL] [--seed S] [--label TEXT]
+ *                  [--t-factor C] [--cutoff C] [--tolerance TOL] [--memory-limit GIB] [--seed S] [--label TEXT]
  *
  * For every (size, sampling) a unit sphere is generated (pcl_pbmh::makeSphere; only x, y, z are
  * kept, so normals are estimated as in a real cloud) and the stages run in a child process of
@@ -78,6 +78,7 @@ struct Options
   double t_factor = 0.0; ///< 0: automatic rule
   double cutoff = 0.0;   ///< 0: library default
   double tolerance = 0.0; ///< 0: library default
+  double memory_limit_gib = 0.0; ///< --memory-limit GIB: the eigen solver's guard (0: library default)
   std::uint64_t seed = 1;
 };
 
@@ -368,6 +369,8 @@ runStages(const Options& o, long size, pcl_pbmh::Sampling sampling, RunRecord& r
   options.solver.block_size = o.block_size;
   if (o.tolerance > 0.0)
     options.solver.tolerance = o.tolerance;
+  if (o.memory_limit_gib > 0.0)
+    options.solver.memory_limit_bytes = static_cast<std::size_t>(o.memory_limit_gib * 1024.0 * 1024.0 * 1024.0);
   pcl_pbmh::HarmonicBasis basis;
   pcl_pbmh::EigenSolverResult stats;
   std::string error;
@@ -581,7 +584,7 @@ printUsage()
               "       [--stages knn,areas,parameters,operator,basis,transform] [--threads T]\n"
               "       [--csv FILE] [--json FILE] [--no-extrapolate] [--global-t] [--factorization cholmod|eigen]\n"
               "       [--method block|spectra] [--block-size B]\n"
-              "       [--t-factor C] [--cutoff C] [--tolerance TOL] [--seed S] [--label TEXT]\n");
+              "       [--t-factor C] [--cutoff C] [--tolerance TOL] [--memory-limit GIB] [--seed S] [--label TEXT]\n");
 }
 
 } // namespace
@@ -652,6 +655,8 @@ main(int argc, char** argv)
       o.cutoff = std::atof(next().c_str());
     else if (arg == "--tolerance")
       o.tolerance = std::atof(next().c_str());
+    else if (arg == "--memory-limit")
+      o.memory_limit_gib = std::atof(next().c_str());
     else if (arg == "--seed")
       o.seed = std::strtoull(next().c_str(), nullptr, 10);
     else if (arg == "-h" || arg == "--help") {

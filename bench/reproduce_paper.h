@@ -28,6 +28,7 @@
 #include <pcl_pbmh/synthetic_shapes.h>
 
 #include <pcl/PCLPointCloud2.h>
+#include <pcl/common/io.h>
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_cloud.h>
@@ -155,9 +156,7 @@ inline Cloud::Ptr
 positions(const ShapeSample& shape)
 {
   Cloud::Ptr cloud(new Cloud);
-  cloud->reserve(shape.cloud.size());
-  for (const auto& p : shape.cloud)
-    cloud->push_back(pcl::PointXYZ(p.x, p.y, p.z));
+  pcl::copyPointCloud(shape.cloud, *cloud);
   return cloud;
 }
 

@@ -7,6 +7,7 @@
 #include <pcl_pbmh/point_laplacian.h>
 #include <pcl_pbmh/synthetic_shapes.h>
 
+#include <pcl/common/io.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
@@ -26,9 +27,7 @@ inline Cloud::Ptr
 positions(const ShapeSample& shape)
 {
   Cloud::Ptr cloud(new Cloud);
-  cloud->reserve(shape.cloud.size());
-  for (const auto& p : shape.cloud)
-    cloud->push_back(pcl::PointXYZ(p.x, p.y, p.z));
+  pcl::copyPointCloud(shape.cloud, *cloud);
   return cloud;
 }
 
