@@ -15,14 +15,20 @@
 # Environment: PCL_PBMH_BUILD_DIR (default: build), PCL_PBMH_JOBS (default: nproc),
 #              PCL_PBMH_SKIP_DEPS=1 to skip the package steps,
 #              PCL_PBMH_SKIP_SANITIZERS=1 to skip the fuzz run and the sanitizer tests, for local use,
-#              PCL_PBMH_FUZZ_SECONDS (default: 60), PCL_PBMH_SANITIZE_SUBSET=1 (see above).
+#              PCL_PBMH_FUZZ_SECONDS (default: 120, an upper bound), PCL_PBMH_FUZZ_SEED (default 1),
+#              PCL_PBMH_FUZZ_RUNS (default 600), PCL_PBMH_SANITIZE_SUBSET=1 (see above).
+#              The fuzz run is deterministic here (fixed seed, fixed number of inputs): CI runs the
+#              same inputs every time for the same code, so a red CI is a reproducible finding, not
+#              luck. Exploring with fresh seeds is `scripts/fuzz.sh SECONDS` (see fuzz/README.md).
 #              The fuzz and sanitizer builds use build-fuzz/ and build-asan/ (see those scripts).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 build_dir="${PCL_PBMH_BUILD_DIR:-build}"
 jobs="${PCL_PBMH_JOBS:-$(nproc)}"
-fuzz_seconds="${PCL_PBMH_FUZZ_SECONDS:-60}"
+fuzz_seconds="${PCL_PBMH_FUZZ_SECONDS:-120}"
+fuzz_seed="${PCL_PBMH_FUZZ_SEED:-1}"
+fuzz_runs="${PCL_PBMH_FUZZ_RUNS:-600}"
 t0=$(date +%s)
 
 bash scripts/install_deps.sh
@@ -42,8 +48,10 @@ if [[ "${PCL_PBMH_SKIP_SANITIZERS:-0}" == "1" ]]; then
   exit 0
 fi
 
-echo "[quickstart_test] bounded fuzz run (clang, ASan + UBSan): scripts/fuzz.sh ${fuzz_seconds}"
-PCL_PBMH_JOBS="${jobs}" bash scripts/fuzz.sh "${fuzz_seconds}"
+echo "[quickstart_test] bounded fuzz run (clang, ASan + UBSan): scripts/fuzz.sh ${fuzz_seconds}," \
+  "seed ${fuzz_seed}, ${fuzz_runs} inputs"
+PCL_PBMH_JOBS="${jobs}" PCL_PBMH_FUZZ_ARGS="-seed=${fuzz_seed} -runs=${fuzz_runs} ${PCL_PBMH_FUZZ_ARGS:-}" \
+  bash scripts/fuzz.sh "${fuzz_seconds}"
 t2=$(date +%s)
 echo "[quickstart_test] fuzz run passed ($((t2 - t1)) s)"
 echo "[quickstart_test] reliability tests under ASan + UBSan: scripts/fuzz.sh --tests"
