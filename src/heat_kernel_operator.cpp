@@ -103,7 +103,7 @@ resolveThreads(unsigned int num_threads)
 }
 
 /// A kd-tree over the points as floats, centred on their mean first (so that a cloud far from the
-/// origin keeps its float resolution). The tree keeps the float copy alive. Unsorted results.
+/// origin keeps its float resolution). The tree keeps the float copy alive.
 void
 buildCentredTree(const Eigen::Matrix3Xd& points, pcl::KdTreeFLANN<pcl::PointXYZ>& tree)
 {
