@@ -73,6 +73,9 @@ struct MinUnionFind
 constexpr int kClusterQueryFactor = 16;
 // In radius mode the ball doubles at most this many times.
 constexpr int kMaxRadiusDoublings = 6;
+// Default number of start neighbours k (setKSearch); also the rank that sets the boundary reach
+// in radius mode, which has no k of its own.
+constexpr int kDefaultStartNeighbours = 16;
 // Boundary reach, in units of the distance of the (k-1)-th nearest non-duplicate neighbour (k the
 // first query size, 16 by default: ~2.3 spacings away). Neighbours beyond it do not clip. In an
 // (eps, s eps)-sample every cell lies within eps of its site (Lemma 1.1), so an interior cell never
@@ -90,7 +93,7 @@ template <typename PointInT, typename PointNT, typename PointOutT>
 VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::VoronoiAreaEstimation()
 {
   feature_name_ = "VoronoiAreaEstimation";
-  k_ = 16;
+  k_ = detail::kDefaultStartNeighbours;
   search_radius_ = 0.0;
 }
 
@@ -384,8 +387,9 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computePoint(int i,
     // Neighbours beyond the boundary reach (see detail::kBoundaryReach) do not clip. It is measured
     // from the (k-1)-th neighbour only once that many are fetched (a radius query may hold fewer:
     // a close pair's distance is no spacing); until then there is no reach. Radius mode has no k:
-    // the default k (16) sets the rank.
-    const std::size_t kth = static_cast<std::size_t>(std::max((k_start > 0 ? k_start : 16) - 1, 1));
+    // the default k sets the rank.
+    const std::size_t kth = static_cast<std::size_t>(
+        std::max((k_start > 0 ? k_start : detail::kDefaultStartNeighbours) - 1, 1));
     const double reach2 = s.neighbours.size() >= kth
                               ? detail::kBoundaryReach * detail::kBoundaryReach * s.neighbours[kth - 1].d2
                               : std::numeric_limits<double>::infinity();
