@@ -14,11 +14,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
+#include <future>
 #include <limits>
 #include <memory>
 #include <numeric>
 #include <sstream>
+#include <system_error>
 #include <vector>
 
 #include <unistd.h>
@@ -55,32 +58,66 @@ private:
   const Eigen::VectorXd& mass_;
 };
 
+/// Reports the factorisation's sub-stages through EigenSolverOptions::progress (if set).
+class FactorisationProgress
+{
+public:
+  explicit FactorisationProgress(const EigenSolverOptions& options) : options_(options) {}
+  bool active() const { return options_.progress != nullptr; }
+  void
+  report(double fraction, const char* stage) const
+  {
+    if (options_.progress)
+      options_.progress(fraction, stage, options_.progress_user);
+  }
+
+private:
+  const EigenSolverOptions& options_;
+};
+
 /// Abstract (S - sigma M)^-1 so that the Lanczos code does not depend on the factorisation.
 class ShiftedFactor
 {
 public:
   virtual ~ShiftedFactor() = default;
   /// Factorise K = S - sigma M (lower triangle is read). Returns false on failure.
-  virtual bool factorize(const SparseMatrix& K, std::string& error) = 0;
+  virtual bool factorize(const SparseMatrix& K, const FactorisationProgress& progress, std::string& error) = 0;
   virtual void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const = 0;
   /// Many right-hand sides at once (one pass over the factor: BLAS 3 in CHOLMOD's supernodal solve).
   virtual void solve(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const = 0;
   virtual std::size_t nonzeros() const = 0;
 };
 
+/// The numeric stage's name as reported: its size from the analysis, so that a long wait is
+/// explained (e.g. "eigen factorisation (1.2e+12 flops, 2.91 GB factor)").
+std::string
+numericStageName(double flops, double factor_nonzeros)
+{
+  char text[96];
+  std::snprintf(text, sizeof(text), "eigen factorisation (%.1e flops, %.3g GB factor)", flops,
+                factor_nonzeros * 12.0 / 1e9);
+  return text;
+}
+
 class CholmodFactor : public ShiftedFactor
 {
 public:
+  /// Progress: "eigen ordering" (cholmod_analyze, i.e. METIS/AMD), then the numeric
+  /// factorisation, named with its size from the analysis. CHOLMOD has no progress hook inside
+  /// either, so each runs on a worker thread while the calling thread repeats its 0 % report every
+  /// 0.25 s (a heartbeat that lets a display show the elapsed time; every report is still made on
+  /// the calling thread), then reports 1.
   bool
-  factorize(const SparseMatrix& K, std::string& error) override
+  factorize(const SparseMatrix& K, const FactorisationProgress& progress, std::string& error) override
   {
-    solver_.analyzePattern(K);
+    runWithHeartbeat([this, &K] { solver_.analyzePattern(K); }, progress, "eigen ordering");
     if (solver_.info() != Eigen::Success) {
       error = "CHOLMOD symbolic analysis failed";
       return false;
     }
     lnz_ = static_cast<std::size_t>(solver_.cholmod().lnz);
-    solver_.factorize(K);
+    const std::string stage = numericStageName(solver_.cholmod().fl, solver_.cholmod().lnz);
+    runWithHeartbeat([this, &K] { solver_.factorize(K); }, progress, stage);
     if (solver_.info() != Eigen::Success) {
       error = "CHOLMOD factorisation of S - sigma M failed (matrix not positive definite: "
               "non-finite or negative weights in the operator?)";
@@ -101,6 +138,33 @@ public:
   std::size_t nonzeros() const override { return lnz_; }
 
 private:
+  /// work() on a worker thread, `stage` reported as 0 at once, again every 0.25 s while it runs
+  /// and as 1 at its end (also after a failure: the caller checks solver_.info()). Without a
+  /// callback, or when no thread can be started, work() runs here.
+  template <typename Work>
+  static void
+  runWithHeartbeat(Work work, const FactorisationProgress& progress, const std::string& stage)
+  {
+    if (!progress.active()) {
+      work();
+      return;
+    }
+    progress.report(0.0, stage.c_str());
+    std::future<void> running;
+    try {
+      running = std::async(std::launch::async, work);
+    }
+    catch (const std::system_error&) {
+      work();
+      progress.report(1.0, stage.c_str());
+      return;
+    }
+    while (running.wait_for(std::chrono::milliseconds(250)) != std::future_status::ready)
+      progress.report(0.0, stage.c_str());
+    running.get(); // rethrows what the work threw (std::bad_alloc), as without the thread
+    progress.report(1.0, stage.c_str());
+  }
+
   Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> solver_;
   std::size_t lnz_ = 0;
 };
@@ -109,8 +173,9 @@ class EigenSimplicialFactor : public ShiftedFactor
 {
 public:
   bool
-  factorize(const SparseMatrix& K, std::string& error) override
+  factorize(const SparseMatrix& K, const FactorisationProgress& progress, std::string& error) override
   {
+    progress.report(0.0, "eigen factorisation");
     solver_.compute(K);
     if (solver_.info() != Eigen::Success) {
       error = "SimplicialLDLT factorisation of S - sigma M failed";
@@ -120,6 +185,7 @@ public:
       error = "S - sigma M is not positive definite (non-finite or negative weights in the operator?)";
       return false;
     }
+    progress.report(1.0, "eigen factorisation");
     return true;
   }
   void
@@ -425,7 +491,7 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
       factor = std::make_unique<CholmodFactor>();
     else
       factor = std::make_unique<EigenSimplicialFactor>();
-    if (!factor->factorize(K, error))
+    if (!factor->factorize(K, FactorisationProgress(options), error))
       return false;
     K = SparseMatrix();
     result.factor_nonzeros = factor->nonzeros();

@@ -11,6 +11,9 @@
 #include <cstdint>
 #include <cstdio>
 #include <random>
+#include <string>
+#include <thread>
+#include <utility>
 #include <vector>
 
 using namespace pcl_pbmh;
@@ -160,6 +163,75 @@ TEST(GeneralizedEigensolver, NonConvergenceIsAnError)
   std::string error;
   EXPECT_FALSE(solveSmallestEigenpairs(S, mass, 80, options, r, error));
   EXPECT_NE(error.find("did not converge"), std::string::npos) << error;
+}
+
+// Progress (issue 6): the stages arrive in order (ordering, the numeric factorisation named with
+// its size from the analysis, iterations), every call on the calling thread although the numeric
+// factorisation runs on a worker thread (its heartbeat is reported by the caller), fractions
+// non-decreasing within a stage and each factorisation stage ending at exactly 1; the result is
+// bitwise the one without a callback.
+TEST(GeneralizedEigensolver, ProgressStagesArriveInOrderOnTheCallingThread)
+{
+  struct Log
+  {
+    std::vector<std::pair<std::string, double>> calls;
+    std::thread::id caller = std::this_thread::get_id();
+    bool all_on_caller = true;
+  } log;
+  Eigen::SparseMatrix<double> S;
+  Eigen::VectorXd mass;
+  graphPencil(3000, false, S, mass);
+  for (const Factorization f : {Factorization::kCholmodSupernodal, Factorization::kEigenSimplicial}) {
+    SCOPED_TRACE(static_cast<int>(f));
+    log.calls.clear();
+    EigenSolverOptions options = sparseOptions(EigenMethod::kBlockLanczos);
+    options.factorization = f;
+    EigenSolverResult plain;
+    std::string error;
+    ASSERT_TRUE(solveSmallestEigenpairs(S, mass, 20, options, plain, error)) << error;
+    options.progress = [](double fraction, const char* stage, void* user) {
+      auto& l = *static_cast<Log*>(user);
+      l.calls.emplace_back(stage, fraction);
+      l.all_on_caller = l.all_on_caller && std::this_thread::get_id() == l.caller;
+    };
+    options.progress_user = &log;
+    EigenSolverResult r;
+    ASSERT_TRUE(solveSmallestEigenpairs(S, mass, 20, options, r, error)) << error;
+    EXPECT_TRUE(log.all_on_caller);
+    EXPECT_EQ(r.eigenvalues, plain.eigenvalues);
+    EXPECT_EQ(r.vectors, plain.vectors);
+
+    std::vector<std::string> stages; // distinct stages in order of appearance
+    for (std::size_t i = 0; i < log.calls.size(); ++i) {
+      const auto& [stage, fraction] = log.calls[i];
+      EXPECT_GE(fraction, 0.0);
+      EXPECT_LE(fraction, 1.0);
+      if (stages.empty() || stages.back() != stage) {
+        EXPECT_EQ(std::find(stages.begin(), stages.end(), stage), stages.end()) << stage << " came back";
+        if (!stages.empty() && stages.back() != "eigen iterations") {
+          EXPECT_EQ(log.calls[i - 1].second, 1.0) << stages.back() << " did not end at 1";
+        }
+        stages.push_back(stage);
+      }
+      else {
+        EXPECT_GE(fraction, log.calls[i - 1].second) << stage;
+      }
+    }
+    ASSERT_FALSE(stages.empty());
+    EXPECT_EQ(stages.back(), "eigen iterations");
+    EXPECT_EQ(log.calls.back().second, 1.0);
+    if (f == Factorization::kCholmodSupernodal) {
+      ASSERT_EQ(stages.size(), 3u);
+      EXPECT_EQ(stages[0], "eigen ordering");
+      EXPECT_EQ(stages[1].rfind("eigen factorisation (", 0), 0u) << stages[1];
+      EXPECT_NE(stages[1].find(" flops, "), std::string::npos) << stages[1];
+      EXPECT_NE(stages[1].find(" GB factor)"), std::string::npos) << stages[1];
+    }
+    else {
+      ASSERT_EQ(stages.size(), 2u);
+      EXPECT_EQ(stages[0], "eigen factorisation");
+    }
+  }
 }
 
 // n = 1,000 pairs, solved in bands of 200 with deflation, against the closed form. A 2-D grid

@@ -604,9 +604,11 @@ TEST(Reliability, FuzzRegressionFarOutlierDoesNotInflateBoundaryCells)
   // Every cell of the grid keeps a grid-sized area (full cells are 0.01 x the saddle's stretch).
   const Eigen::Index stray = std::find(o.basis.point_indices.begin(), o.basis.point_indices.end(), 6) -
                              o.basis.point_indices.begin();
-  for (Eigen::Index r = 0; r < o.basis.mass.size(); ++r)
-    if (r != stray)
+  for (Eigen::Index r = 0; r < o.basis.mass.size(); ++r) {
+    if (r != stray) {
       EXPECT_LT(o.basis.mass(r), 0.05) << "row " << r;
+    }
+  }
   // Two exact-enough zeros, then the grid's own spectrum: the stray point changes nothing else
   // beyond the heat time it shifts.
   EXPECT_LE(o.basis.eigenvalues(1), 1e-9 * o.basis.eigenvalues(3));

@@ -1035,13 +1035,21 @@ TEST_F(HarmonicsTools, SalientFailurePaths)
 
 TEST_F(HarmonicsTools, ProgressOnStderrQuietSilencesItResultsUnchanged)
 {
-  // 2,000 points: above the solver's dense limit, so the factorisation is reported (start and
-  // end: CHOLMOD has no progress of its own). stderr is a file here: whole lines.
+  // 2,000 points: above the solver's dense limit, so the factorisation is reported: its start at
+  // once, named with its size from CHOLMOD's analysis, and its end (CHOLMOD has no progress of its
+  // own; the heartbeat lines in between depend on time and are not counted). stderr is a file
+  // here: whole lines.
   writeShape("s.pcd", pcl_pbmh::makeSphere(2000, pcl_pbmh::Sampling::kFibonacci), true);
   ASSERT_EQ(run("pcl_pbmh_harmonics", q("s.pcd") + " " + q("loud.pcd") + " -n 10"), 0) << err_;
-  EXPECT_NE(err_.find("[pcl_pbmh_harmonics] eigen factorisation   0 %  0.0 s\n"), std::string::npos) << err_;
-  EXPECT_NE(err_.find("[pcl_pbmh_harmonics] eigen factorisation 100 %  "), std::string::npos) << err_;
-  EXPECT_LT(err_.find("eigen factorisation 100 %"), err_.find("eigen factorisation: ")) << err_;
+  const std::string stage = "[pcl_pbmh_harmonics] eigen factorisation (";
+  const std::size_t first = err_.find(stage);
+  ASSERT_NE(first, std::string::npos) << err_;
+  const std::string line = err_.substr(first, err_.find('\n', first) - first);
+  EXPECT_NE(line.find(" flops, "), std::string::npos) << line;
+  EXPECT_NE(line.find(" GB factor)   0 %  0.0 s"), std::string::npos) << line;
+  const std::size_t end = err_.find(" GB factor) 100 %  ", first);
+  EXPECT_NE(end, std::string::npos) << err_;
+  EXPECT_LT(end, err_.find("eigen factorisation: ")) << err_;
   ASSERT_EQ(run("pcl_pbmh_harmonics", q("s.pcd") + " " + q("quiet.pcd") + " -n 10 -quiet"), 0) << err_;
   EXPECT_EQ(err_, "");
   EXPECT_EQ(readBytes(file("loud.pcd")), readBytes(file("quiet.pcd")));

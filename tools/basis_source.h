@@ -86,11 +86,13 @@ checkBasisMatchesCloud(const HarmonicBasis& basis, const std::string& basis_path
  *  stage timings "eigen factorisation" and "eigen iterations" on stderr unless quiet. Library
  *  messages are silenced.
  *
- * Progress: the factorisation (CHOLMOD) reports nothing while it runs, so its start is shown as a
- * 0 % line and its end as a 100 % line with its duration (the end is the solver's first report of
- * the iterations); only for problems the solver factorises, i.e. above its dense limit (smaller
- * ones are solved densely, in one step). The iterations report the fraction of converged pairs,
- * band by band (EigenSolverOptions::progress).
+ * Progress: the solver reports "eigen ordering" (CHOLMOD's analysis), then the numeric
+ * factorisation, whose stage name carries its size from the analysis ("eigen factorisation
+ * (1.2e+12 flops, 2.91 GB factor)"). CHOLMOD has no progress hook inside either, so the solver
+ * repeats their 0 % report as a heartbeat: each one's start is shown at once, then the elapsed
+ * time while it runs, and its end as a 100 % line. Only for problems the solver factorises, i.e.
+ * above its dense limit (smaller ones are solved densely, in one step). The iterations report the
+ * fraction of converged pairs, band by band (EigenSolverOptions::progress).
  * \param[in] memory_gib refuse a solve estimated above this many GiB (0 = no limit)
  * \param[out] stats the solver's statistics (seconds, shift, ...)
  * \param[out] error one-line reason, "cannot compute the basis: ..." */
@@ -103,12 +105,20 @@ solveBasis(const LaplaceOperator& op, std::int64_t n, EigenvalueEstimate reporte
   options.reported = reported;
   options.solver.memory_limit_bytes = static_cast<std::size_t>(memory_gib * kGiB);
   StageProgress display(quiet);
-  options.solver.progress = [](double fraction, const char* stage, void* user) {
-    static_cast<StageProgress*>(user)->report(stage != nullptr ? stage : "eigen iterations", fraction);
-  };
+  if (!quiet) // -quiet: no callback at all (and no heartbeat thread)
+    options.solver.progress = [](double fraction, const char* stage, void* user) {
+      auto& shown = *static_cast<StageProgress*>(user);
+      const std::string name = stage != nullptr ? stage : "eigen iterations";
+      // The ordering and the numeric factorisation have only their heartbeat until they end:
+      // print their first line (the factorisation's with its size) at once, so that a long wait
+      // is explained from its first second.
+      const bool heartbeat_only = name.rfind("eigen ordering", 0) == 0 || name.rfind("eigen factorisation", 0) == 0;
+      if (heartbeat_only && !shown.showing(name))
+        shown.announce(name);
+      else
+        shown.report(name, fraction);
+    };
   options.solver.progress_user = &display;
-  if (op.size() > options.solver.dense_limit && 2 * n + 20 <= op.size())
-    display.announce("eigen factorisation");
   bool ok = false;
   {
     ScopedVerbosity silence(pcl::console::L_ALWAYS); // the tools print their own component warning

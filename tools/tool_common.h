@@ -1470,6 +1470,13 @@ public:
     current_->show(0.0);
   }
 
+  /** \brief Whether `stage` is the stage being shown now. */
+  bool
+  showing(const std::string& stage) const
+  {
+    return current_ && stage_ == stage;
+  }
+
   /** \brief End the current stage: its 100 % line if any of its lines was shown. */
   void
   finish()
