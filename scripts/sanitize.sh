@@ -73,6 +73,15 @@ built=$(date +%s)
 # Linux, explicit here. Child processes (tools run by the tests) inherit these.
 export ASAN_OPTIONS="${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1:check_initialization_order=1:detect_stack_use_after_return=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+# Mesa's software GL driver (swrast_dri.so, loaded by VTK's window in pcl_pbmh_render) keeps two
+# 56-byte blocks in its own globals and is dlclose'd at exit, after which LeakSanitizer no longer
+# sees those roots and reports the blocks as leaked (docs/RELIABILITY.md, finding 5). Preloading
+# the driver (after the ASan runtime, which must come first) keeps it mapped until the leak check:
+# the render tests then run with leak detection on, and any leak of our own is still reported.
+swrast=/usr/lib/x86_64-linux-gnu/dri/swrast_dri.so
+if [[ -f "${swrast}" && -z "${PCL_PBMH_DISPLAY_WRAPPER:-}" ]]; then
+  export PCL_PBMH_DISPLAY_WRAPPER="env LD_PRELOAD=$(gcc -print-file-name=libasan.so):${swrast}"
+fi
 ctest_args=(--test-dir "${build_dir}" --output-on-failure --no-tests=error --parallel "${jobs}"
             --exclude-regex "${exclude}" --timeout 1800)
 [[ -n "${regex}" ]] && ctest_args+=(--tests-regex "${regex}")

@@ -501,7 +501,10 @@ protected:
     }
   }
 
-  /// Run the tool with arguments `args` (already quoted), optionally under xvfb-run.
+  /// Run the tool with arguments `args` (already quoted), optionally under xvfb-run. Under
+  /// xvfb-run the tool is started through $PCL_PBMH_DISPLAY_WRAPPER when that is set: the
+  /// sanitizer run (scripts/sanitize.sh) uses it to keep Mesa's GL driver loaded until exit,
+  /// see docs/RELIABILITY.md.
   RunResult
   run(const std::string& args, bool with_display = true)
   {
@@ -509,7 +512,12 @@ protected:
     const fs::path out = dir_ / ("stdout" + std::to_string(counter));
     const fs::path err = dir_ / ("stderr" + std::to_string(counter));
     ++counter;
-    std::string cmd = with_display ? "xvfb-run -a -s \"-screen 0 1280x1024x24\" " : "";
+    std::string cmd;
+    if (with_display) {
+      cmd = "xvfb-run -a -s \"-screen 0 1280x1024x24\" ";
+      if (const char* wrapper = std::getenv("PCL_PBMH_DISPLAY_WRAPPER"))
+        cmd += std::string(wrapper) + " ";
+    }
     cmd += quote(tool_) + " " + args + " >" + quote(out.string()) + " 2>" + quote(err.string());
     RunResult r;
     const int status = std::system(cmd.c_str());
