@@ -650,7 +650,7 @@ heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd&
                          const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
                          const Eigen::VectorXd& heat_time_scale, const OperatorParameters& parameters,
                          SheetCoupling coupling, const Eigen::MatrixXd& H,
-                         unsigned int num_threads)
+                         unsigned int num_threads, const ProgressCallback& progress)
 {
   const HeatKernelPairs pairs(points, normals, sheet_noise, areas, heat_time_scale, parameters, coupling); // validates
   if (H.rows() != points.cols())
@@ -670,6 +670,7 @@ heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd&
   // once (j > i). Partial sums per cell, added in cell order: the result does not depend on the
   // thread count or the schedule.
   Eigen::MatrixXd partial = Eigen::MatrixXd::Zero(n, cells);
+  detail::ParallelProgress pair_progress(&progress, grid.finiteCount());
   detail::forEachCell(grid, threads, false, [&](detail::CellCandidates& c, int u) {
     thread_local HeatKernelPairs::Attributes a;
     pairs.gather(c, a);
@@ -692,10 +693,12 @@ heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd&
         }
       }
     }
-  });
+  }, &pair_progress);
   Eigen::VectorXd forms = Eigen::VectorXd::Zero(n);
   for (int u = 0; u < cells; ++u)
     forms += partial.col(u);
+  if (progress)
+    progress(1.0);
   return forms;
 }
 

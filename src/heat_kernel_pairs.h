@@ -5,6 +5,7 @@
 #pragma once
 
 #include <pcl_pbmh/heat_kernel_operator.h>
+#include <pcl_pbmh/progress.h>
 
 #include <Eigen/Core>
 
@@ -19,13 +20,14 @@ namespace detail {
  *  which avoids the cancellation of the diagonal against the off-diagonal terms); the result
  *  does not depend on the thread count.
  * \param[in] H N x n, one field per column (N = points.cols())
+ * \param[in] progress called with the fraction of points done (progress.h contract); may be empty
  * \return n values, in the units of S times those of H squared
  * \throws std::invalid_argument as assembleHeatKernelOperator(), or for a wrong H size */
 Eigen::VectorXd
 heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
                          const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
                          const Eigen::VectorXd& heat_time_scale, const OperatorParameters& parameters, SheetCoupling coupling, const Eigen::MatrixXd& H,
-                         unsigned int num_threads = 0);
+                         unsigned int num_threads = 0, const ProgressCallback& progress = {});
 
 } // namespace detail
 } // namespace pcl_pbmh

@@ -35,9 +35,12 @@ extrapolateEigenvalues(const LaplaceOperator& op, const HarmonicBasis& basis, co
   wide.delta = std::sqrt(2.0) * op.parameters.delta; // same cutoff in units of sqrt(t): same correction
   const SheetCoupling coupling =
       op.parameters.normal_consistent ? SheetCoupling::kNormalConsistent : SheetCoupling::kEuclideanBall;
+  ProgressCallback progress; // the solver's callback, as stage "eigenvalue estimates"
+  if (solver.progress != nullptr)
+    progress = [&solver](double fraction) { solver.progress(fraction, "eigenvalue estimates", solver.progress_user); };
   const Eigen::VectorXd rayleigh = detail::heatKernelQuadraticForms(op.points, op.normals, op.sheet_noise, op.mass,
                                                                     op.heat_time_scale, wide, coupling,
-                                                                    basis.vectors); // h^T M h = 1
+                                                                    basis.vectors, 0, progress); // h^T M h = 1
   extrapolated.resize(basis.size());
   for (Eigen::Index i = 0; i < basis.size(); ++i)
     extrapolated(i) = std::max(0.0, 2.0 * basis.eigenvalues(i) - rayleigh(i));

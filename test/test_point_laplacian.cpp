@@ -285,10 +285,12 @@ TEST(PointLaplacian, LocalHeatTimeScaleIsExactOrderAndScaleInvariant)
   }
   const Eigen::VectorXd rho = estimateLocalHeatTimeScale(points, areas, 1.0);
   for (Eigen::Index i = 0; i < N; ++i) {
-    if (p[i].x() <= 8.0 && p[i].y() >= 10.0 && p[i].y() <= 30.0)
+    if (p[i].x() <= 8.0 && p[i].y() >= 10.0 && p[i].y() <= 30.0) {
       EXPECT_EQ(rho(i), 1.0) << i;
-    if (p[i].x() >= 50.0 && p[i].y() >= 14.0 && p[i].y() <= 26.0)
+    }
+    if (p[i].x() >= 50.0 && p[i].y() >= 14.0 && p[i].y() <= 26.0) {
       EXPECT_EQ(rho(i), 4.0) << i;
+    }
   }
   // Reversed order: the same values, bit for bit (the lattice is full of distance ties).
   Eigen::Matrix3Xd reversed(3, N);

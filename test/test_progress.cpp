@@ -1,11 +1,13 @@
 /*
- * Progress callbacks (issue 6): VoronoiAreaEstimation, assembleHeatKernelOperator and
- * PointLaplacian report fractions from inside their parallel loops. Tested: the fractions of a
+ * Progress callbacks (issue 6): VoronoiAreaEstimation, assembleHeatKernelOperator, PointLaplacian
+ * and the extrapolation of computeManifoldHarmonics report fractions from inside their parallel
+ * loops; the eigen solver reports its stages. Tested: the fractions of a
  * run are in [0, 1], non-decreasing, end with exactly 1, include values strictly in between (the
  * in-loop reports, not only start and end), all arrive on the calling thread; and the results
  * with and without a callback, for 1 and 3 threads, are bitwise identical (memcmp).
  */
 #include <pcl_pbmh/heat_kernel_operator.h>
+#include <pcl_pbmh/manifold_harmonics.h>
 #include <pcl_pbmh/point_laplacian.h>
 #include <pcl_pbmh/progress.h>
 #include <pcl_pbmh/synthetic_shapes.h>
@@ -212,6 +214,53 @@ TEST(Progress, PointLaplacianStagesAndIdenticalOperator)
     EXPECT_EQ(stages["heat time"].fractions, (std::vector<double>{0.0, 1.0})) << what;
     expectSameOperator(plain, op, what);
   }
+}
+
+// The eigen solve through computeManifoldHarmonics: every stage in order on the calling thread
+// (the CHOLMOD factorisation runs on a worker thread and is reported by its heartbeat), the
+// extrapolation's fractions from inside its loop, and the same basis bits as without a callback.
+TEST(Progress, ManifoldHarmonicsReportsEveryStageAndDoesNotChangeTheBasis)
+{
+  const auto cloud = sphereXYZ(5000); // above the solver's dense limit: the factorising path
+  PointLaplacian<pcl::PointXYZ> builder;
+  builder.setInputCloud(cloud);
+  LaplaceOperator op;
+  ASSERT_TRUE(builder.compute(op));
+  HarmonicsOptions options;
+  options.number_of_bases = 10;
+  HarmonicBasis plain;
+  std::string error;
+  ASSERT_TRUE(computeManifoldHarmonics(op, options, plain, error)) << error;
+
+  struct Stages
+  {
+    std::map<std::string, Recorder> recorders;
+    std::vector<std::string> order;
+  } seen;
+  options.solver.progress = [](double f, const char* stage, void* user) {
+    auto& s = *static_cast<Stages*>(user);
+    // Recorder checks the thread: each one was created on this (the calling) thread.
+    const std::string name = std::string(stage).rfind("eigen factorisation", 0) == 0 ? "eigen factorisation" : stage;
+    if (s.order.empty() || s.order.back() != name)
+      s.order.push_back(name);
+    s.recorders[name].callback()(f);
+  };
+  options.solver.progress_user = &seen;
+  for (const char* name : {"eigen ordering", "eigen factorisation", "eigen iterations", "eigenvalue estimates"})
+    seen.recorders[name]; // created here, on the calling thread
+  HarmonicBasis with;
+  ASSERT_TRUE(computeManifoldHarmonics(op, options, with, error)) << error;
+  EXPECT_EQ(seen.order, (std::vector<std::string>{"eigen ordering", "eigen factorisation", "eigen iterations",
+                                                  "eigenvalue estimates"}));
+  for (auto& [name, recorder] : seen.recorders) {
+    ASSERT_FALSE(recorder.fractions.empty()) << name;
+    EXPECT_TRUE(recorder.all_on_caller) << name;
+    EXPECT_EQ(recorder.fractions.back(), 1.0) << name;
+  }
+  seen.recorders["eigenvalue estimates"].expectWellFormed("eigenvalue estimates");
+  EXPECT_EQ(with.eigenvalues, plain.eigenvalues);
+  EXPECT_EQ(with.extrapolated_eigenvalues, plain.extrapolated_eigenvalues);
+  EXPECT_EQ(with.vectors, plain.vectors);
 }
 
 TEST(Progress, ParallelProgressIsInactiveWithoutCallbackAndClampsToItsRange)

@@ -57,7 +57,13 @@ struct EigenSolverOptions
   /// Refuse to run (error message with the estimate) when estimateEigenSolverBytes() exceeds this
   /// many bytes. Default defaultMemoryLimitBytes(); 0 = no limit.
   std::size_t memory_limit_bytes = defaultMemoryLimitBytes();
-  /// Optional progress callback (fraction in [0,1], stage name); may be empty.
+  /// Optional progress callback (fraction in [0,1], stage name); may be null. Stages, in order:
+  /// "eigen ordering" and "eigen factorisation (F flops, G GB factor)" (CHOLMOD; no hook inside,
+  /// so each is reported as 0 at once, 0 again every 0.25 s while it runs, then 1) or
+  /// "eigen factorisation" (Eigen's), then "eigen iterations" (converged pairs over n), and from
+  /// computeManifoldHarmonics "eigenvalue estimates" (points of the 2t extrapolation done). Every
+  /// call is made on the calling thread (the factorisation itself runs on a worker thread then).
+  /// The dense path (small problems) reports no solver stage.
   void (*progress)(double fraction, const char* stage, void* user) = nullptr;
   void* progress_user = nullptr;
 };

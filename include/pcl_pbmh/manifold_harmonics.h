@@ -20,8 +20,10 @@ struct HarmonicsOptions
 {
   int number_of_bases = 100;
   EigenSolverOptions solver;
-  /// Compute the t-extrapolated eigenvalues (PB-MHB operators with recorded geometry only). Needs
-  /// the operator re-assembled at 2t (about twice the operator's memory) for a moment.
+  /// Compute the t-extrapolated eigenvalues (PB-MHB operators with recorded geometry only): the
+  /// Rayleigh quotients on the operator at 2t, streamed pair by pair (never stored); holds an
+  /// n x N copy of the basis meanwhile. Reported as stage "eigenvalue estimates" through
+  /// solver.progress.
   bool extrapolate = true;
   EigenvalueEstimate reported = EigenvalueEstimate::kExtrapolated;
 };
