@@ -3,7 +3,7 @@
  *
  *   bench_pipeline [--sizes 4000,100000,250000,1000000] [--sampling fibonacci,random] [--bases 100]
  *                  [--stages knn,areas,parameters,operator,basis,transform] [--threads T]
- *                  [--csv FILE] [--json FILE] [--no-extrapolate] [--global-t] [--factorization cholmod|eigen]
+ *                  [--csv FILE] [--json FILE] [--no-extrapolate] [--local-t] [--factorization cholmod|eigen]
  *                  [--method block|spectra] [--block-size B]
  *                  [--t-factor C] [--cutoff C] [--tolerance TOL] [--memory-limit GIB] [--seed S] [--label TEXT]
  *
@@ -71,7 +71,7 @@ struct Options
   unsigned int threads = 0;
   std::string csv, json, label;
   bool extrapolate = true;
-  bool global_t = false; ///< --global-t: one heat time for every pair (HeatKernelOptions::local_heat_time off)
+  bool local_t = false; ///< --local-t: a heat time per pair (HeatKernelOptions::local_heat_time, off by default as in the library)
   pcl_pbmh::Factorization factorization = pcl_pbmh::Factorization::kCholmodSupernodal;
   pcl_pbmh::EigenMethod method = pcl_pbmh::EigenMethod::kBlockLanczos;
   int block_size = 0; ///< 0: library default
@@ -328,7 +328,7 @@ runStages(const Options& o, long size, pcl_pbmh::Sampling sampling, RunRecord& r
   pcl_pbmh::HeatTimeSelection selection;
   const double h = pcl_pbmh::spacingFromAreas(areas);
   const Eigen::VectorXd noise = pcl_pbmh::estimateSheetNoise(points, normals, h, threads);
-  heat.local_heat_time = !o.global_t;
+  heat.local_heat_time = o.local_t;
   const Eigen::VectorXd heat_time_scale =
       heat.local_heat_time ? pcl_pbmh::estimateLocalHeatTimeScale(points, areas, h, heat.local_heat_time_neighbours, threads)
                            : Eigen::VectorXd();
@@ -582,7 +582,7 @@ printUsage()
 {
   std::printf("usage: bench_pipeline [--sizes N,N,..] [--sampling fibonacci,random] [--bases n]\n"
               "       [--stages knn,areas,parameters,operator,basis,transform] [--threads T]\n"
-              "       [--csv FILE] [--json FILE] [--no-extrapolate] [--global-t] [--factorization cholmod|eigen]\n"
+              "       [--csv FILE] [--json FILE] [--no-extrapolate] [--local-t] [--factorization cholmod|eigen]\n"
               "       [--method block|spectra] [--block-size B]\n"
               "       [--t-factor C] [--cutoff C] [--tolerance TOL] [--memory-limit GIB] [--seed S] [--label TEXT]\n");
 }
@@ -623,8 +623,8 @@ main(int argc, char** argv)
       o.label = next();
     else if (arg == "--no-extrapolate")
       o.extrapolate = false;
-    else if (arg == "--global-t")
-      o.global_t = true;
+    else if (arg == "--local-t")
+      o.local_t = true;
     else if (arg == "--factorization") {
       const std::string f = next();
       if (f == "cholmod")
@@ -709,7 +709,9 @@ main(int argc, char** argv)
               o.factorization == pcl_pbmh::Factorization::kCholmodSupernodal ? "cholmod" : "eigen",
               o.method == pcl_pbmh::EigenMethod::kBlockLanczos ? "block" : "spectra",
               o.block_size > 0 ? std::to_string(o.block_size).c_str() : "automatic",
-              o.t_factor > 0.0 ? ("t = " + num(o.t_factor) + " h^2").c_str() : "automatic",
+              ((o.t_factor > 0.0 ? "t = " + num(o.t_factor) + " h^2" : std::string("automatic")) +
+               (o.local_t ? ", local per pair" : ", one for the cloud"))
+                  .c_str(),
               o.cutoff > 0.0 ? num(o.cutoff).c_str() : "default");
   std::fflush(stdout);
 
