@@ -30,12 +30,34 @@ namespace pcl_pbmh {
 namespace {
 
 using SparseMatrix = Eigen::SparseMatrix<double>;
+/// The shifted matrix K = S - sigma M handed to the factorisations, with 64-bit indices: CHOLMOD's
+/// int interface refuses a factor of 2^31 or more entries ("problem too large"), which a million
+/// quasi-uniform points already reach (about 1,700 factor entries per row), while the long
+/// interface (cholmod_l_*) is the same algorithm. The copy costs 4 more bytes per entry of K's
+/// lower triangle than an int matrix, only while the factorisation runs.
+using FactorMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, SuiteSparse_long>;
 using Clock = std::chrono::steady_clock;
 
 double
 secondsSince(Clock::time_point start)
 {
   return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+/// Bytes per entry of CHOLMOD's supernodal factor, for the check after its analysis: the 8-byte
+/// value plus a share of the per-supernode row indices and of the diagonal blocks' unused upper
+/// halves (at 250,000 Fibonacci points the whole process peaked at 14 bytes per factor entry,
+/// with the basis, S and the cloud beside it).
+constexpr double kFactorBytesPerEntry = 9.0;
+
+/// The up-front estimate's factor term: 12x the stored lower triangle of S (a 2-manifold stencil's
+/// fill-in under nested dissection), 12 bytes per entry. It grows too slowly with N (fill is
+/// O(N log N): 11.4x at 20k rows, 14.8x at 60k, 18.9x at 250k), which the exact check after the
+/// analysis catches before the numeric factorisation allocates anything.
+double
+factorTermEstimate(double nonzeros)
+{
+  return 12.0 * 0.5 * 12.0 * nonzeros;
 }
 
 /// y = M x for the diagonal mass M (Spectra's B operator).
@@ -75,13 +97,22 @@ private:
   const EigenSolverOptions& options_;
 };
 
+/// Memory the factor may take: checked once its size is known (after CHOLMOD's analysis,
+/// before the numeric factorisation allocates it), against the same limit as the up-front estimate.
+struct FactorBudget
+{
+  double other_bytes = 0.0; ///< the solve's estimate without its factor term
+  double limit_bytes = 0.0; ///< EigenSolverOptions::memory_limit_bytes; 0 = no limit
+};
+
 /// Abstract (S - sigma M)^-1 so that the Lanczos code does not depend on the factorisation.
 class ShiftedFactor
 {
 public:
   virtual ~ShiftedFactor() = default;
   /// Factorise K = S - sigma M (lower triangle is read). Returns false on failure.
-  virtual bool factorize(const SparseMatrix& K, const FactorisationProgress& progress, std::string& error) = 0;
+  virtual bool factorize(const FactorMatrix& K, const FactorisationProgress& progress, const FactorBudget& budget,
+                         std::string& error) = 0;
   virtual void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const = 0;
   /// Many right-hand sides at once (one pass over the factor: BLAS 3 in CHOLMOD's supernodal solve).
   virtual void solve(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const = 0;
@@ -108,16 +139,35 @@ public:
   /// 0.25 s (a heartbeat that lets a display show the elapsed time; every report is still made on
   /// the calling thread), then reports 1.
   bool
-  factorize(const SparseMatrix& K, const FactorisationProgress& progress, std::string& error) override
+  factorize(const FactorMatrix& K, const FactorisationProgress& progress, const FactorBudget& budget,
+            std::string& error) override
   {
     runWithHeartbeat([this, &K] { solver_.analyzePattern(K); }, progress, "eigen ordering");
-    if (solver_.info() != Eigen::Success) {
-      error = "CHOLMOD symbolic analysis failed";
+    // Eigen's analyzePattern reports success whatever CHOLMOD said, and a factorisation after a
+    // failed analysis dereferences the missing factor: CHOLMOD's own status is the check.
+    if (solver_.info() != Eigen::Success || solver_.cholmod().status < CHOLMOD_OK) {
+      error = solver_.cholmod().status == CHOLMOD_OUT_OF_MEMORY ? "CHOLMOD symbolic analysis ran out of memory"
+              : solver_.cholmod().status == CHOLMOD_TOO_LARGE
+                  ? "CHOLMOD symbolic analysis failed: the factor is too large for its index type"
+                  : "CHOLMOD symbolic analysis failed (status " + std::to_string(solver_.cholmod().status) + ")";
       return false;
     }
     lnz_ = static_cast<std::size_t>(solver_.cholmod().lnz);
+    const double needed = budget.other_bytes + kFactorBytesPerEntry * solver_.cholmod().lnz;
+    if (budget.limit_bytes > 0.0 && needed > budget.limit_bytes) {
+      std::ostringstream s;
+      s << "the eigen solve needs about " << needed / (1024.0 * 1024.0 * 1024.0) << " GiB (a factor of "
+        << solver_.cholmod().lnz << " entries, from CHOLMOD's analysis), over the limit of "
+        << budget.limit_bytes / (1024.0 * 1024.0 * 1024.0) << " GiB; ask for fewer bases or a smaller cloud";
+      error = s.str();
+      return false;
+    }
     const std::string stage = numericStageName(solver_.cholmod().fl, solver_.cholmod().lnz);
     runWithHeartbeat([this, &K] { solver_.factorize(K); }, progress, stage);
+    if (solver_.cholmod().status == CHOLMOD_OUT_OF_MEMORY) {
+      error = "CHOLMOD factorisation of S - sigma M ran out of memory";
+      return false;
+    }
     if (solver_.info() != Eigen::Success) {
       error = "CHOLMOD factorisation of S - sigma M failed (matrix not positive definite: "
               "non-finite or negative weights in the operator?)";
@@ -165,7 +215,7 @@ private:
     progress.report(1.0, stage.c_str());
   }
 
-  Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> solver_;
+  Eigen::CholmodSupernodalLLT<FactorMatrix, Eigen::Lower> solver_;
   std::size_t lnz_ = 0;
 };
 
@@ -173,7 +223,8 @@ class EigenSimplicialFactor : public ShiftedFactor
 {
 public:
   bool
-  factorize(const SparseMatrix& K, const FactorisationProgress& progress, std::string& error) override
+  factorize(const FactorMatrix& K, const FactorisationProgress& progress, const FactorBudget&,
+            std::string& error) override
   {
     progress.report(0.0, "eigen factorisation");
     solver_.compute(K);
@@ -201,7 +252,7 @@ public:
   std::size_t nonzeros() const override { return static_cast<std::size_t>(solver_.matrixL().nestedExpression().nonZeros()); }
 
 private:
-  Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower> solver_;
+  Eigen::SimplicialLDLT<FactorMatrix, Eigen::Lower> solver_;
 };
 
 /// Spectra "OpType" for SymGEigsShiftSolver: receives u = M x and returns
@@ -412,9 +463,11 @@ estimateEigenSolverBytes(Eigen::Index rows, Eigen::Index nonzeros, int n, const 
     }
     // Last band: Krylov basis (ncv) and Ritz vectors (nev) beside the locked vectors, their
     // M-weighted copy in the deflated operator and the grown copy (3 n); the final N x n result
-    // replaces those. Plus the shifted matrix and the factor (fill-in of a 2-manifold stencil,
-    // conservatively 12x the stored lower triangle), 12 bytes per stored entry.
-    bytes = 8.0 * N * (ncv + nev + 3.0 * bases + 8.0) + 12.0 * nonzeros + 12.0 * 0.5 * 12.0 * nonzeros;
+    // replaces those. Plus the shifted matrix (its lower triangle with 64-bit indices: at most
+    // 12 bytes per nonzero of S) and the factor (factorTermEstimate; checked exactly after the
+    // analysis).
+    bytes = 8.0 * N * (ncv + nev + 3.0 * bases + 8.0) + 12.0 * static_cast<double>(nonzeros) +
+            factorTermEstimate(static_cast<double>(nonzeros));
   }
   const double most = static_cast<double>(std::numeric_limits<std::size_t>::max());
   return bytes >= most ? std::numeric_limits<std::size_t>::max() : static_cast<std::size_t>(bytes);
@@ -482,18 +535,21 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
 
     auto start = Clock::now();
     // Only the lower triangle: both factorisations read nothing else (CHOLMOD with stype -1,
-    // SimplicialLDLT<Lower>), and a full copy of S would add 12 bytes per nonzero of S to the peak
-    // (about 2 GB for a million quasi-uniform points), for half of it that is never read.
-    SparseMatrix K = stiffness.triangularView<Eigen::Lower>();
+    // SimplicialLDLT<Lower>), and a full copy of S would add 16 bytes per nonzero of S to the peak
+    // (about 2.5 GB for a million quasi-uniform points), for half of it that is never read.
+    FactorMatrix K = stiffness.triangularView<Eigen::Lower>();
     K.diagonal() -= sigma * mass;
     std::unique_ptr<ShiftedFactor> factor;
     if (options.factorization == Factorization::kCholmodSupernodal)
       factor = std::make_unique<CholmodFactor>();
     else
       factor = std::make_unique<EigenSimplicialFactor>();
-    if (!factor->factorize(K, FactorisationProgress(options), error))
+    FactorBudget budget;
+    budget.limit_bytes = static_cast<double>(options.memory_limit_bytes);
+    budget.other_bytes = static_cast<double>(estimate) - factorTermEstimate(static_cast<double>(stiffness.nonZeros()));
+    if (!factor->factorize(K, FactorisationProgress(options), budget, error))
       return false;
-    K = SparseMatrix();
+    K = FactorMatrix();
     result.factor_nonzeros = factor->nonzeros();
     result.factorization_seconds = secondsSince(start);
     if (options.progress)

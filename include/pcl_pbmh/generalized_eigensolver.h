@@ -111,6 +111,9 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
  *  basis, Ritz vectors, locked vectors with their copies and the result (block Lanczos: ncv counts
  *  its basis twice, for the restart, plus four work blocks), plus 12 bytes per entry
  *  of the shifted matrix and of a factor with 6x the fill-in of S (12x its lower triangle).
+ *  That factor term is a first screen (fill-in grows like N log N, so it underestimates from about
+ *  60,000 rows): solveSmallestEigenpairs() checks again after CHOLMOD's symbolic analysis, with the
+ *  factor's exact entry count at 9 bytes each, before the numeric factorisation allocates it.
  *  Measured peak RSS increments stay below it (docs/RELIABILITY.md). */
 std::size_t
 estimateEigenSolverBytes(Eigen::Index rows, Eigen::Index nonzeros, int n, const EigenSolverOptions& options);
