@@ -156,8 +156,8 @@ public:
     const double needed = budget.other_bytes + kFactorBytesPerEntry * solver_.cholmod().lnz;
     if (budget.limit_bytes > 0.0 && needed > budget.limit_bytes) {
       std::ostringstream s;
-      s << "the eigen solve needs about " << needed / (1024.0 * 1024.0 * 1024.0) << " GiB (a factor of "
-        << solver_.cholmod().lnz << " entries, from CHOLMOD's analysis), over the limit of "
+      s << "the eigen solve needs about " << needed / (1024.0 * 1024.0 * 1024.0) << " GiB (a factor of " << lnz_
+        << " entries, from CHOLMOD's analysis), over the limit of "
         << budget.limit_bytes / (1024.0 * 1024.0 * 1024.0) << " GiB; ask for fewer bases or a smaller cloud";
       error = s.str();
       return false;

@@ -234,6 +234,50 @@ TEST(GeneralizedEigensolver, ProgressStagesArriveInOrderOnTheCallingThread)
   }
 }
 
+// The memory guard's second check: the up-front estimate assumes a surface's fill-in (12x the
+// stored lower triangle); a 3-D grid fills more (nested dissection: O(N^4/3)). With a limit
+// between the up-front estimate and the need computed from the factor's real size, the solve must
+// be refused after CHOLMOD's analysis, before the numeric factorisation, with that size in the
+// reason.
+TEST(GeneralizedEigensolver, MemoryGuardChecksTheExactFactorSizeAfterTheAnalysis)
+{
+  const int a = 30, N = a * a * a;
+  const Eigen::VectorXd mass = randomMasses(N, 9);
+  std::vector<Eigen::Triplet<double>> t;
+  const auto index = [a](int i, int j, int k) { return (i * a + j) * a + k; };
+  for (int i = 0; i < a; ++i)
+    for (int j = 0; j < a; ++j)
+      for (int k = 0; k < a; ++k) {
+        if (i + 1 < a)
+          addEdge(mass, index(i, j, k), index(i + 1, j, k), t);
+        if (j + 1 < a)
+          addEdge(mass, index(i, j, k), index(i, j + 1, k), t);
+        if (k + 1 < a)
+          addEdge(mass, index(i, j, k), index(i, j, k + 1), t);
+      }
+  Eigen::SparseMatrix<double> S(N, N);
+  S.setFromTriplets(t.begin(), t.end());
+  EigenSolverOptions options = sparseOptions(EigenMethod::kBlockLanczos);
+  options.memory_limit_bytes = 0;
+  EigenSolverResult r;
+  std::string error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, 10, options, r, error)) << error;
+  // What the second check computes: the estimate with its factor term (12 x 0.5 x 12 bytes per
+  // nonzero of S) replaced by 9 bytes per entry of the real factor.
+  const double estimate = static_cast<double>(estimateEigenSolverBytes(N, S.nonZeros(), 10, options));
+  const double need = estimate - 72.0 * static_cast<double>(S.nonZeros()) + 9.0 * static_cast<double>(r.factor_nonzeros);
+  std::printf("factor %zu entries (%.0f per row), up-front estimate %.1f MB, need %.1f MB\n", r.factor_nonzeros,
+              static_cast<double>(r.factor_nonzeros) / N, estimate / 1e6, need / 1e6);
+  ASSERT_GT(need, 1.2 * estimate) << "a 3-D grid should fill more than a surface";
+  const std::size_t factor_entries = r.factor_nonzeros;
+  options.memory_limit_bytes = static_cast<std::size_t>(0.5 * (estimate + need));
+  EigenSolverResult refused;
+  EXPECT_FALSE(solveSmallestEigenpairs(S, mass, 10, options, refused, error));
+  EXPECT_NE(error.find("from CHOLMOD's analysis"), std::string::npos) << error;
+  EXPECT_NE(error.find(std::to_string(factor_entries) + " entries"), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+}
+
 // n = 1,000 pairs, solved in bands of 200 with deflation, against the closed form. A 2-D grid
 // graph (a x b, Neumann): eigenvalues (2 - 2 cos(pi i / a)) + (2 - 2 cos(pi j / b)), growing
 // linearly with their index like a surface's (a path's grow quadratically); a and b coprime,
