@@ -126,7 +126,7 @@ numericStageName(double flops, double factor_nonzeros)
 {
   char text[96];
   std::snprintf(text, sizeof(text), "eigen factorisation (%.1e flops, %.3g GB factor)", flops,
-                factor_nonzeros * 12.0 / 1e9);
+                factor_nonzeros * kFactorBytesPerEntry / 1e9);
   return text;
 }
 
