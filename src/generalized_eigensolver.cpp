@@ -80,6 +80,18 @@ private:
   const Eigen::VectorXd& mass_;
 };
 
+/// The memory guard's one-line refusal, from the up-front estimate or from the check after the
+/// analysis (`detail` says which figure the estimate rests on; may be empty).
+std::string
+memoryLimitError(double needed_bytes, double limit_bytes, const std::string& detail)
+{
+  const double gib = 1024.0 * 1024.0 * 1024.0;
+  std::ostringstream s;
+  s << "the eigen solve needs about " << needed_bytes / gib << " GiB" << detail << ", over the limit of "
+    << limit_bytes / gib << " GiB; ask for fewer bases or a smaller cloud";
+  return s.str();
+}
+
 /// Reports the factorisation's sub-stages through EigenSolverOptions::progress (if set).
 class FactorisationProgress
 {
@@ -155,11 +167,8 @@ public:
     lnz_ = static_cast<std::size_t>(solver_.cholmod().lnz);
     const double needed = budget.other_bytes + kFactorBytesPerEntry * solver_.cholmod().lnz;
     if (budget.limit_bytes > 0.0 && needed > budget.limit_bytes) {
-      std::ostringstream s;
-      s << "the eigen solve needs about " << needed / (1024.0 * 1024.0 * 1024.0) << " GiB (a factor of " << lnz_
-        << " entries, from CHOLMOD's analysis), over the limit of "
-        << budget.limit_bytes / (1024.0 * 1024.0 * 1024.0) << " GiB; ask for fewer bases or a smaller cloud";
-      error = s.str();
+      error = memoryLimitError(needed, budget.limit_bytes,
+                               " (a factor of " + std::to_string(lnz_) + " entries, from CHOLMOD's analysis)");
       return false;
     }
     const std::string stage = numericStageName(solver_.cholmod().fl, solver_.cholmod().lnz);
@@ -505,10 +514,7 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
       }
   const std::size_t estimate = estimateEigenSolverBytes(N, stiffness.nonZeros(), n, options);
   if (options.memory_limit_bytes > 0 && estimate > options.memory_limit_bytes) {
-    std::ostringstream s;
-    s << "the eigen solve needs about " << estimate / (1024.0 * 1024.0 * 1024.0) << " GiB, over the limit of "
-      << options.memory_limit_bytes / (1024.0 * 1024.0 * 1024.0) << " GiB; ask for fewer bases or a smaller cloud";
-    error = s.str();
+    error = memoryLimitError(static_cast<double>(estimate), static_cast<double>(options.memory_limit_bytes), "");
     return false;
   }
 
