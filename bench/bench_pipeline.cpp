@@ -4,7 +4,7 @@
  *   bench_pipeline [--sizes 4000,100000,250000,1000000] [--sampling fibonacci,random] [--bases 100]
  *                  [--stages knn,areas,parameters,operator,basis,transform] [--threads T]
  *                  [--csv FILE] [--json FILE] [--no-extrapolate] [--local-t] [--factorization cholmod|eigen]
- *                  [--method block|spectra] [--block-size B]
+ *                  [--method block|spectra|lobpcg] [--block-size B]
  *                  [--t-factor C] [--cutoff C] [--tolerance TOL] [--memory-limit GIB] [--seed S] [--label TEXT]
  *
  * For every (size, sampling) a unit sphere is generated (pcl_pbmh::makeSphere; only x, y, z are
@@ -390,6 +390,7 @@ runStages(const Options& o, long size, pcl_pbmh::Sampling sampling, RunRecord& r
   run.values["factor_nnz_per_row"] = num(static_cast<double>(stats.factor_nonzeros) / size, 4);
   run.values["solves"] = std::to_string(stats.operations);
   run.values["lanczos_runs"] = std::to_string(stats.lanczos_runs);
+  run.values["lobpcg_iterations"] = std::to_string(stats.lobpcg_iterations);
   {
     // FNV-1a over the bytes of the eigenvalues and eigenvectors: equal hashes = bitwise-equal bases
     // (to compare runs, thread counts and BLAS libraries).
@@ -573,7 +574,7 @@ value(const RunRecord& r, const std::string& key)
 
 const std::vector<std::string> kValueKeys = {"nnz_per_row",    "t_over_h2",        "factor_s",
                                              "iterations_s",   "extrapolation_s",  "factor_nnz_per_row",
-                                             "solves",         "lanczos_runs",     "err_raw_l123",
+                                             "solves",         "lanczos_runs",     "lobpcg_iterations", "err_raw_l123",
                                              "err_corrected_l123", "err_extrapolated_l123", "area_error",
                                              "xyz_reconstruction_rms", "operator_mib", "valid_cells", "basis_hash"};
 
@@ -583,7 +584,7 @@ printUsage()
   std::printf("usage: bench_pipeline [--sizes N,N,..] [--sampling fibonacci,random] [--bases n]\n"
               "       [--stages knn,areas,parameters,operator,basis,transform] [--threads T]\n"
               "       [--csv FILE] [--json FILE] [--no-extrapolate] [--local-t] [--factorization cholmod|eigen]\n"
-              "       [--method block|spectra] [--block-size B]\n"
+              "       [--method block|spectra|lobpcg] [--block-size B]\n"
               "       [--t-factor C] [--cutoff C] [--tolerance TOL] [--memory-limit GIB] [--seed S] [--label TEXT]\n");
 }
 
@@ -642,6 +643,8 @@ main(int argc, char** argv)
         o.method = pcl_pbmh::EigenMethod::kBlockLanczos;
       else if (m == "spectra")
         o.method = pcl_pbmh::EigenMethod::kSpectraLanczos;
+      else if (m == "lobpcg")
+        o.method = pcl_pbmh::EigenMethod::kPreconditionedLobpcg;
       else {
         std::fprintf(stderr, "error: unknown method %s\n", m.c_str());
         return 2;
@@ -707,7 +710,9 @@ main(int argc, char** argv)
               "cutoff: %s\n",
               o.bases, o.extrapolate ? "on" : "off",
               o.factorization == pcl_pbmh::Factorization::kCholmodSupernodal ? "cholmod" : "eigen",
-              o.method == pcl_pbmh::EigenMethod::kBlockLanczos ? "block" : "spectra",
+              o.method == pcl_pbmh::EigenMethod::kBlockLanczos     ? "block"
+              : o.method == pcl_pbmh::EigenMethod::kSpectraLanczos ? "spectra"
+                                                                   : "lobpcg",
               o.block_size > 0 ? std::to_string(o.block_size).c_str() : "automatic",
               ((o.t_factor > 0.0 ? "t = " + num(o.t_factor) + " h^2" : std::string("automatic")) +
                (o.local_t ? ", local per pair" : ", one for the cloud"))

@@ -45,24 +45,6 @@ randomBlock(Index rows, Index cols, std::uint64_t& state)
   return R;
 }
 
-/// W := W - V (V^T M W), twice (classical Gram-Schmidt with re-orthogonalisation); returns the
-/// accumulated coefficients V^T M W_in (rows of V).
-MatrixXd
-orthogonalizeAgainst(const Eigen::Ref<const MatrixXd>& V, const VectorXd& mass, MatrixXd& W)
-{
-  MatrixXd C = MatrixXd::Zero(V.cols(), W.cols());
-  if (V.cols() == 0)
-    return C;
-  MatrixXd coefficients(V.cols(), W.cols());
-  for (int pass = 0; pass < 2; ++pass) {
-    const MatrixXd MW = mass.asDiagonal() * W;
-    innerProducts(V, MW, coefficients);             // V^T M W
-    combineColumns(V, coefficients, -1.0, 1.0, W); // W -= V (V^T M W)
-    C += coefficients;
-  }
-  return C;
-}
-
 /// One Cholesky QR step in the M inner product: W = Q R with Q^T M Q = I. Fails (false) when the
 /// Gram matrix is not safely positive definite (condition above ~1e12: the step would lose
 /// orthogonality), so that the caller can fall back to column-wise Gram-Schmidt.

@@ -58,5 +58,58 @@ combineColumns(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<cons
   }
 }
 
+/// C = A^T diag(w) B (A: N x m, B: N x b, w: N weights, C: m x b), without an N x b temporary.
+inline void
+weightedInnerProducts(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::VectorXd& w,
+                      const Eigen::Ref<const Eigen::MatrixXd>& B, Eigen::MatrixXd& C)
+{
+  const Eigen::Index rows = A.rows(), chunks = (rows + kChunkRows - 1) / kChunkRows;
+  std::vector<Eigen::MatrixXd> partial(static_cast<std::size_t>(chunks));
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index c = 0; c < chunks; ++c) {
+    const Eigen::Index begin = c * kChunkRows, size = std::min(kChunkRows, rows - begin);
+    const Eigen::MatrixXd weighted = w.segment(begin, size).asDiagonal() * B.middleRows(begin, size);
+    partial[static_cast<std::size_t>(c)].noalias() = A.middleRows(begin, size).transpose() * weighted;
+  }
+  C = Eigen::MatrixXd::Zero(A.cols(), B.cols());
+  for (const Eigen::MatrixXd& p : partial)
+    C += p;
+}
+
+/// X := X Cx + Z Cz in place (X: N x m, Cx: m x k, Z: N x z, Cz: z x k; X becomes N x k with
+/// k <= m), chunk of rows by chunk of rows, so no N x k temporary is needed.
+inline void
+updateRowsInPlace(Eigen::MatrixXd& X, const Eigen::MatrixXd& Cx, const Eigen::Ref<const Eigen::MatrixXd>& Z,
+                  const Eigen::MatrixXd& Cz)
+{
+  const Eigen::Index rows = X.rows(), k = Cx.cols(), chunks = (rows + kChunkRows - 1) / kChunkRows;
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index c = 0; c < chunks; ++c) {
+    const Eigen::Index begin = c * kChunkRows, size = std::min(kChunkRows, rows - begin);
+    Eigen::MatrixXd updated = X.middleRows(begin, size) * Cx;
+    if (Z.cols() > 0)
+      updated.noalias() += Z.middleRows(begin, size) * Cz;
+    X.block(begin, 0, size, k) = updated;
+  }
+  X.conservativeResize(Eigen::NoChange, k);
+}
+
+/// W := W - V (V^T M W), twice (classical Gram-Schmidt with re-orthogonalisation, M = diag(mass));
+/// V must be M-orthonormal. Returns the accumulated coefficients V^T M W_in (rows of V).
+inline Eigen::MatrixXd
+orthogonalizeAgainst(const Eigen::Ref<const Eigen::MatrixXd>& V, const Eigen::VectorXd& mass, Eigen::MatrixXd& W)
+{
+  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(V.cols(), W.cols());
+  if (V.cols() == 0 || W.cols() == 0)
+    return C;
+  Eigen::MatrixXd coefficients;
+  for (int pass = 0; pass < 2; ++pass) {
+    weightedInnerProducts(V, mass, W, coefficients); // V^T M W
+    combineColumns(V, coefficients, -1.0, 1.0, W);   // W -= V (V^T M W)
+    C += coefficients;
+  }
+  return C;
+}
+
 } // namespace detail
 } // namespace pcl_pbmh

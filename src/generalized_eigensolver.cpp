@@ -5,6 +5,9 @@
 
 #include "block_lanczos.h"
 #include "chunked_products.h"
+#include "laplacian_sparsification.h"
+#include "lobpcg.h"
+#include "sparse_block_product.h"
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/Eigenvalues>
@@ -189,14 +192,46 @@ public:
   {
     x = solver_.solve(b);
   }
+  /// Many right-hand sides through cholmod_l_solve2, which keeps its solution and workspace
+  /// blocks between calls: cholmod_solve (Eigen's wrapper) allocates them afresh for every call,
+  /// and at a million points those N x b blocks are hundreds of MB each, so every solve paid for
+  /// page faults on fresh memory (measured: a quarter of the LOBPCG's time at 250,000 points went
+  /// to the kernel). Same arithmetic, same bits.
   void
   solve(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const override
   {
-    x = solver_.solve(b);
+    cholmod_dense rhs;
+    rhs.nrow = static_cast<std::size_t>(b.rows());
+    rhs.ncol = static_cast<std::size_t>(b.cols());
+    rhs.nzmax = rhs.nrow * rhs.ncol;
+    rhs.d = rhs.nrow;
+    rhs.x = const_cast<double*>(b.data());
+    rhs.z = nullptr;
+    rhs.xtype = CHOLMOD_REAL;
+    rhs.dtype = CHOLMOD_DOUBLE;
+    if (!cholmod_l_solve2(CHOLMOD_A, solver_.factor(), &rhs, nullptr, &solution_, nullptr, &workspace_y_,
+                          &workspace_e_, &solver_.cholmod())) {
+      x = solver_.solve(b); // out of memory for the workspace: the allocating path
+      return;
+    }
+    x = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(solution_->x), b.rows(), b.cols());
   }
   std::size_t nonzeros() const override { return lnz_; }
+  ~CholmodFactor() override
+  {
+    for (cholmod_dense** block : {&solution_, &workspace_y_, &workspace_e_})
+      if (*block)
+        cholmod_l_free_dense(block, &solver_.cholmod());
+  }
 
 private:
+  /// Eigen's CHOLMOD wrapper, with access to its factor for cholmod_l_solve2.
+  class Solver : public Eigen::CholmodSupernodalLLT<FactorMatrix, Eigen::Lower>
+  {
+  public:
+    cholmod_factor* factor() const { return m_cholmodFactor; }
+  };
+
   /// work() on a worker thread, `stage` reported as 0 at once, again every 0.25 s while it runs
   /// and as 1 at its end (also after a failure: the caller checks solver_.info()). Without a
   /// callback, or when no thread can be started, work() runs here.
@@ -224,8 +259,11 @@ private:
     progress.report(1.0, stage.c_str());
   }
 
-  Eigen::CholmodSupernodalLLT<FactorMatrix, Eigen::Lower> solver_;
+  mutable Solver solver_;
   std::size_t lnz_ = 0;
+  mutable cholmod_dense* solution_ = nullptr;
+  mutable cholmod_dense* workspace_y_ = nullptr;
+  mutable cholmod_dense* workspace_e_ = nullptr;
 };
 
 class EigenSimplicialFactor : public ShiftedFactor
@@ -263,6 +301,15 @@ public:
 private:
   Eigen::SimplicialLDLT<FactorMatrix, Eigen::Lower> solver_;
 };
+
+/// The factorisation chosen by EigenSolverOptions::factorization.
+std::unique_ptr<ShiftedFactor>
+makeShiftedFactor(Factorization factorization)
+{
+  if (factorization == Factorization::kCholmodSupernodal)
+    return std::make_unique<CholmodFactor>();
+  return std::make_unique<EigenSimplicialFactor>();
+}
 
 /// Spectra "OpType" for SymGEigsShiftSolver: receives u = M x and returns
 /// P K^-1 (u - M H H^T u) with P = I - H H^T M, i.e. the shift-invert operator restricted to the
@@ -314,11 +361,13 @@ private:
 bool
 solveBandBlockLanczos(const ShiftedFactor& factor, const Eigen::VectorXd& mass, const Eigen::MatrixXd& locked,
                       double sigma, int nev, int ncv, int block_size, const EigenSolverOptions& options,
-                      int done, int total, int& operations, Eigen::VectorXd& values, Eigen::MatrixXd& vectors, std::string& error)
+                      int done, int total, int& operations, Eigen::VectorXd& values, Eigen::MatrixXd& vectors, std::string& error,
+                      const char* stage = "eigen iterations")
 {
   const Eigen::MatrixXd mass_locked = locked.array().colwise() * mass.array();
+  Eigen::MatrixXd U; // kept between calls: same size every time, so no fresh pages per block
   detail::BlockOperator apply = [&](const Eigen::MatrixXd& X, Eigen::MatrixXd& Y) {
-    Eigen::MatrixXd U = mass.asDiagonal() * X;
+    U = mass.asDiagonal() * X;
     Eigen::MatrixXd C;
     if (locked.cols() > 0) {
       detail::innerProducts(locked, U, C);                   // L^T M X
@@ -339,8 +388,8 @@ solveBandBlockLanczos(const ShiftedFactor& factor, const Eigen::VectorXd& mass, 
   // One column: a forward and a backward triangular solve, and the deflation's two products.
   block.column_cost = 4.0 * static_cast<double>(factor.nonzeros()) + 4.0 * static_cast<double>(mass.size()) * locked.cols();
   if (options.progress)
-    block.progress = [&options, done, total](int converged) {
-      options.progress(static_cast<double>(done + std::min(converged, total - done)) / total, "eigen iterations",
+    block.progress = [&options, done, total, stage](int converged) {
+      options.progress(static_cast<double>(done + std::min(converged, total - done)) / total, stage,
                        options.progress_user);
     };
   detail::BlockLanczosResult result;
@@ -360,6 +409,129 @@ int
 automaticBlockSize(int nev)
 {
   return std::max(4, std::min(16, nev / 12));
+}
+
+/// kPreconditionedLobpcg: the sparsified operator is used only if it keeps at most this share of
+/// S's nonzeros (else its factor would cost nearly as much as S's own, and the direct path is
+/// simpler and exact in fewer steps).
+constexpr double kMostKeptShare = 0.5;
+/// The sparsified operator's usual share of S's nonzeros at the default ratio (measured: see
+/// docs/BENCHMARKS.md), for the up-front memory screen only.
+constexpr double kTypicalKeptShare = 0.2;
+/// Guard columns of the LOBPCG block beyond the n wanted: the highest wanted pair converges at a
+/// rate set by its gap to the first pair outside the block, and a sphere's multiplets (2l + 1
+/// equal values) make that gap zero unless the guards reach past the next multiplet.
+int
+lobpcgGuardColumns(int n)
+{
+  return std::max(8, n / 4);
+}
+/// Shift-invert tolerance of the start vectors (eigenvectors of the sparsified operator). Not
+/// looser: LOBPCG refines the subspace it starts from but cannot be relied on to add a direction
+/// the start lacks, and a Lanczos stopped early may not yet have found every copy of a multiple
+/// eigenvalue (at 1e-2 the start missed 4 of an 8-fold eigenvalue on a flat torus, and the result
+/// skipped it: test PreconditionedLobpcgMatchesTheDirectSolveOnAWideKernel). Costs ~10 % more
+/// start solves than 1e-2 at 25,000 points.
+constexpr double kStartTolerance = 1e-6;
+/// Restarts allowed to the start vectors' block Lanczos (EigenSolverOptions::max_iterations is the
+/// LOBPCG's limit on this path).
+constexpr int kStartRestarts = 1000;
+
+/// Peak bytes of the preconditioned path besides the factor: the start phase (block Lanczos on the
+/// sparsified operator, m = n + guards pairs) or the LOBPCG phase (X and S X: 2 m; the new
+/// directions W and P with their images: 4 n; residuals and their preconditioned copy: 2 n; the
+/// result: n), whichever is larger, plus the sparsified lower triangle with 64-bit indices
+/// (bounded by kMostKeptShare of S's, 12 bytes per entry).
+double
+preconditionedPathBytes(double N, double nonzeros, int n)
+{
+  const double m = n + lobpcgGuardColumns(n);
+  const double b = automaticBlockSize(static_cast<int>(m));
+  const double ncv = std::min(N, std::max(2.0 * m + 20.0, m + 4.0 * b));
+  const double start_phase = 2.0 * ncv + 4.0 * b;
+  const double lobpcg_phase = 2.0 * m + 7.0 * n + 2.0 * static_cast<double>(detail::kSlabColumns);
+  return 8.0 * N * (std::max(start_phase, lobpcg_phase) + n) + 12.0 * 0.5 * kMostKeptShare * nonzeros;
+}
+
+/// What solvePreconditionedLobpcg() did.
+enum class PathOutcome {
+  kSolved,
+  kFailed,        ///< error is set
+  kNotApplicable, ///< S is not a weighted-graph Laplacian, n > band_size, or sparsifying saves too little
+};
+
+/// The kPreconditionedLobpcg path (see EigenMethod): sparsify, factorise the sparsified S - sigma M,
+/// start vectors from its shift-invert (block Lanczos, loose tolerance), then LOBPCG on S.
+PathOutcome
+solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, int n, double sigma,
+                          const EigenSolverOptions& options, EigenSolverResult& result, std::string& error)
+{
+  const Eigen::Index N = S.rows();
+  const int m = n + lobpcgGuardColumns(n);
+  if (n > options.band_size || 3 * static_cast<Eigen::Index>(m) > N)
+    return PathOutcome::kNotApplicable;
+  auto start = Clock::now();
+  SparseMatrix lower;
+  std::string why;
+  if (!detail::sparsifyLaplacian(S, mass, options.preconditioner_ratio, lower, why))
+    return PathOutcome::kNotApplicable;
+  const double kept = 2.0 * static_cast<double>(lower.nonZeros()) - static_cast<double>(N);
+  if (kept > kMostKeptShare * static_cast<double>(S.nonZeros()))
+    return PathOutcome::kNotApplicable;
+  FactorMatrix K = lower;
+  lower = SparseMatrix();
+  K.diagonal() -= sigma * mass;
+  const std::unique_ptr<ShiftedFactor> factor = makeShiftedFactor(options.factorization);
+  const FactorBudget budget{preconditionedPathBytes(static_cast<double>(N), static_cast<double>(S.nonZeros()), n),
+                            static_cast<double>(options.memory_limit_bytes)};
+  if (!factor->factorize(K, FactorisationProgress(options), budget, error))
+    return PathOutcome::kFailed;
+  K = FactorMatrix();
+  result.factor_nonzeros = factor->nonzeros();
+  result.factorization_seconds = secondsSince(start);
+
+  start = Clock::now();
+  EigenSolverOptions start_options = options;
+  start_options.tolerance = kStartTolerance;
+  start_options.max_iterations = kStartRestarts; // options.max_iterations limits the LOBPCG
+  const int block_size = options.block_size > 0 ? options.block_size : automaticBlockSize(m);
+  const int ncv = static_cast<int>(std::min<Eigen::Index>(std::max(2 * m + 20, m + 4 * block_size), N));
+  Eigen::VectorXd start_values;
+  Eigen::MatrixXd start_vectors;
+  const Eigen::MatrixXd none(N, 0);
+  result.lanczos_runs = 1;
+  if (!solveBandBlockLanczos(*factor, mass, none, sigma, m, ncv, block_size, start_options, 0, m, result.operations,
+                             start_values, start_vectors, error, "eigen start vectors"))
+    return PathOutcome::kFailed;
+
+  detail::LobpcgOptions lobpcg;
+  lobpcg.nev = n;
+  lobpcg.tolerance = options.lobpcg_tolerance;
+  lobpcg.max_iterations = options.max_iterations;
+  if (options.progress) {
+    options.progress(0.0, "eigen iterations", options.progress_user);
+    lobpcg.progress = [&options, n](int converged) {
+      options.progress(static_cast<double>(converged) / n, "eigen iterations", options.progress_user);
+    };
+  }
+  detail::SlabWorkspace slabs; // reused by every product (no fresh pages per call)
+  const detail::BlockOperator apply_stiffness = [&S, &slabs](const Eigen::MatrixXd& X, Eigen::MatrixXd& Y) {
+    detail::symmetricTimesBlock(S, X, Y, slabs);
+  };
+  const detail::BlockOperator precondition = [&factor](const Eigen::MatrixXd& X, Eigen::MatrixXd& Y) {
+    factor->solve(X, Y);
+  };
+  detail::LobpcgResult refined;
+  const bool ok = detail::lobpcgSmallest(apply_stiffness, precondition, mass, std::move(start_vectors), lobpcg,
+                                         refined, error);
+  result.operations += refined.preconditioned_columns;
+  result.lobpcg_iterations = refined.iterations;
+  result.iteration_seconds = secondsSince(start);
+  if (!ok)
+    return PathOutcome::kFailed;
+  result.eigenvalues = std::move(refined.values);
+  result.vectors = std::move(refined.vectors);
+  return PathOutcome::kSolved;
 }
 
 bool
@@ -459,6 +631,13 @@ estimateEigenSolverBytes(Eigen::Index rows, Eigen::Index nonzeros, int n, const 
     // eigenvector matrix (3 N^2 at the peak), plus the N x n basis.
     bytes = 8.0 * (3.0 * N * N + N * bases);
   }
+  else if (options.method == EigenMethod::kPreconditionedLobpcg && n <= options.band_size &&
+           3.0 * (bases + lobpcgGuardColumns(n)) <= N) {
+    // The sparsified operator's share of S is known only after sparsifying; the screen assumes
+    // kTypicalKeptShare, and the factor's exact size is checked after the analysis as on the direct path.
+    bytes = preconditionedPathBytes(N, static_cast<double>(nonzeros), n) +
+            factorTermEstimate(kTypicalKeptShare * static_cast<double>(nonzeros));
+  }
   else {
     const double band = std::min<double>(bases, options.band_size);
     const double nev = band + 6.0;
@@ -539,20 +718,38 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
     }
     result.shift = sigma;
 
+    if (options.method == EigenMethod::kPreconditionedLobpcg) {
+      const PathOutcome outcome = solvePreconditionedLobpcg(stiffness, mass, n, sigma, options, result, error);
+      if (outcome == PathOutcome::kFailed)
+        return false;
+      if (outcome == PathOutcome::kSolved) {
+        for (Eigen::Index i = 0; i < result.eigenvalues.size(); ++i)
+          result.eigenvalues(i) = std::max(0.0, result.eigenvalues(i));
+        normalizeEigenvectorSigns(result.vectors);
+        return true;
+      }
+      // Not applicable: the direct path below, checked against its own estimate.
+      EigenSolverOptions direct = options;
+      direct.method = EigenMethod::kBlockLanczos;
+      const std::size_t direct_estimate = estimateEigenSolverBytes(N, stiffness.nonZeros(), n, direct);
+      if (options.memory_limit_bytes > 0 && direct_estimate > options.memory_limit_bytes) {
+        error = memoryLimitError(static_cast<double>(direct_estimate), static_cast<double>(options.memory_limit_bytes),
+                                 " (the direct solve: this operator cannot be sparsified for the preconditioned one)");
+        return false;
+      }
+      return solveSmallestEigenpairs(stiffness, mass, n, direct, result, error);
+    }
+
     auto start = Clock::now();
     // Only the lower triangle: both factorisations read nothing else (CHOLMOD with stype -1,
     // SimplicialLDLT<Lower>), and a full copy of S would add 16 bytes per nonzero of S to the peak
     // (about 2.5 GB for a million quasi-uniform points), for half of it that is never read.
     FactorMatrix K = stiffness.triangularView<Eigen::Lower>();
     K.diagonal() -= sigma * mass;
-    std::unique_ptr<ShiftedFactor> factor;
-    if (options.factorization == Factorization::kCholmodSupernodal)
-      factor = std::make_unique<CholmodFactor>();
-    else
-      factor = std::make_unique<EigenSimplicialFactor>();
-    FactorBudget budget;
-    budget.limit_bytes = static_cast<double>(options.memory_limit_bytes);
-    budget.other_bytes = static_cast<double>(estimate) - factorTermEstimate(static_cast<double>(stiffness.nonZeros()));
+    std::unique_ptr<ShiftedFactor> factor = makeShiftedFactor(options.factorization);
+    const FactorBudget budget{
+        static_cast<double>(estimate) - factorTermEstimate(static_cast<double>(stiffness.nonZeros())),
+        static_cast<double>(options.memory_limit_bytes)};
     if (!factor->factorize(K, FactorisationProgress(options), budget, error))
       return false;
     K = FactorMatrix();

@@ -10,11 +10,14 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <random>
 #include <string>
 #include <thread>
 #include <utility>
 #include <vector>
+
+#include <omp.h>
 
 using namespace pcl_pbmh;
 
@@ -314,4 +317,153 @@ TEST(GeneralizedEigensolver, ThousandPairsByBands)
   EXPECT_LE(std::abs(r.eigenvalues(0)), 1e-12);
   const Eigen::MatrixXd G = r.vectors.transpose() * mass.asDiagonal() * r.vectors;
   EXPECT_LE((G - Eigen::MatrixXd::Identity(n, n)).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Preconditioned LOBPCG (EigenMethod::kPreconditionedLobpcg)
+
+namespace {
+
+/// The heat-kernel operator of a flat periodic n x n grid of unit spacing (a flat torus): weights
+/// w_ij = m_i m_j exp(-r^2 / 4t) / (4 pi t^2) for periodic distances r <= 7 sqrt(t), masses 1,
+/// t = 1: about 150 nonzeros per row, the width of the library's automatic kernel. The low
+/// eigenvalues come in exact multiplets (4 or 8 equal values) by the grid's symmetry, and every
+/// translation-invariant operator has the same (Fourier) eigenvectors, the sparsified one included.
+/// With `varied_masses` the masses are random in [0.5, 2] (w_ij = m_i m_j G): no symmetry left.
+void
+torusHeatKernelPencil(int n, Eigen::SparseMatrix<double>& S, Eigen::VectorXd& mass, bool varied_masses = false)
+{
+  const double t = 1.0, cutoff = 7.0 * std::sqrt(t);
+  const int reach = static_cast<int>(std::floor(cutoff));
+  const int N = n * n;
+  mass = varied_masses ? randomMasses(N, 5) : Eigen::VectorXd::Ones(N);
+  std::vector<Eigen::Triplet<double>> triplets;
+  Eigen::VectorXd diagonal = Eigen::VectorXd::Zero(N);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x)
+      for (int dy = -reach; dy <= reach; ++dy)
+        for (int dx = -reach; dx <= reach; ++dx) {
+          const double r2 = dx * dx + dy * dy;
+          if ((dx == 0 && dy == 0) || r2 > cutoff * cutoff)
+            continue;
+          const int i = y * n + x, j = ((y + dy + n) % n) * n + (x + dx + n) % n;
+          const double w = mass(i) * mass(j) * std::exp(-r2 / (4.0 * t)) / (4.0 * kPi * t * t);
+          triplets.emplace_back(i, j, -w);
+          diagonal(i) += w;
+        }
+  for (int i = 0; i < N; ++i)
+    triplets.emplace_back(i, i, diagonal(i));
+  S.resize(N, N);
+  S.setFromTriplets(triplets.begin(), triplets.end());
+}
+
+/// Largest M-norm distance of a column of B from the span of A's columns (A M-orthonormal).
+double
+largestDistanceFromSpan(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::VectorXd& mass)
+{
+  const Eigen::MatrixXd projected = A * (A.transpose() * mass.asDiagonal() * B);
+  double worst = 0.0;
+  for (Eigen::Index c = 0; c < B.cols(); ++c) {
+    const Eigen::VectorXd d = B.col(c) - projected.col(c);
+    worst = std::max(worst, std::sqrt(d.dot(mass.cwiseProduct(d))));
+  }
+  return worst;
+}
+
+} // namespace
+
+// The preconditioned solve converges to the eigenpairs of S itself (the sparsified operator only
+// preconditions): the same eigenvalues as the direct block Lanczos, the same invariant subspace
+// (n = 45 ends a multiplet), M-orthonormal vectors and residuals within its stated tolerance.
+// This test caught start vectors resolved too loosely (shift-invert tolerance 1e-2): they lacked
+// half of the 8-fold eigenvalue 0.0919, and LOBPCG converged to the next multiplet instead.
+TEST(GeneralizedEigensolver, PreconditionedLobpcgMatchesTheDirectSolveOnAWideKernel)
+{
+  Eigen::SparseMatrix<double> S;
+  Eigen::VectorXd mass;
+  torusHeatKernelPencil(64, S, mass);
+  ASSERT_GT(S.nonZeros() / S.rows(), 120);
+  const int n = 45;
+  EigenSolverResult direct, lobpcg;
+  std::string error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, sparseOptions(EigenMethod::kBlockLanczos), direct, error)) << error;
+  EigenSolverOptions options = sparseOptions(EigenMethod::kPreconditionedLobpcg);
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, options, lobpcg, error)) << error;
+  // It really took the preconditioned path: a factor far smaller than the direct one.
+  EXPECT_LT(lobpcg.factor_nonzeros * 3, direct.factor_nonzeros);
+  const double top = direct.eigenvalues(n - 1);
+  EXPECT_LE((lobpcg.eigenvalues - direct.eigenvalues).cwiseAbs().maxCoeff(), 1e-9 * top);
+  EXPECT_LE(std::abs(lobpcg.eigenvalues(0)), 1e-12 * top);
+  const Eigen::MatrixXd G = lobpcg.vectors.transpose() * mass.asDiagonal() * lobpcg.vectors;
+  EXPECT_LE((G - Eigen::MatrixXd::Identity(n, n)).cwiseAbs().maxCoeff(), 1e-10);
+  EXPECT_LE(maxResidual(S, mass, lobpcg), options.lobpcg_tolerance * lobpcg.eigenvalues(n - 1));
+  EXPECT_LE(largestDistanceFromSpan(direct.vectors, lobpcg.vectors, mass), 1e-4);
+
+  // Random masses: no symmetry, so the start vectors are not S's, and LOBPCG has to iterate.
+  torusHeatKernelPencil(48, S, mass, true);
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, 30, sparseOptions(EigenMethod::kBlockLanczos), direct, error)) << error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, 30, options, lobpcg, error)) << error;
+  EXPECT_GE(lobpcg.lobpcg_iterations, 2);
+  EXPECT_LE((lobpcg.eigenvalues - direct.eigenvalues).cwiseAbs().maxCoeff(), 1e-9 * direct.eigenvalues(29));
+  EXPECT_LE(maxResidual(S, mass, lobpcg), options.lobpcg_tolerance * lobpcg.eigenvalues(29));
+}
+
+// Same bits for one and two threads (every reduction in fixed chunks, the factorisation as on the
+// direct path).
+TEST(GeneralizedEigensolver, PreconditionedLobpcgIsThreadIndependent)
+{
+  Eigen::SparseMatrix<double> S;
+  Eigen::VectorXd mass;
+  torusHeatKernelPencil(48, S, mass, true);
+  EigenSolverOptions options = sparseOptions(EigenMethod::kPreconditionedLobpcg);
+  EigenSolverResult a, b;
+  std::string error;
+  const int before = omp_get_max_threads();
+  omp_set_num_threads(1);
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, 21, options, a, error)) << error;
+  omp_set_num_threads(2);
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, 21, options, b, error)) << error;
+  omp_set_num_threads(before);
+  EXPECT_EQ(0, std::memcmp(a.eigenvalues.data(), b.eigenvalues.data(), sizeof(double) * a.eigenvalues.size()));
+  EXPECT_EQ(0, std::memcmp(a.vectors.data(), b.vectors.data(), sizeof(double) * a.vectors.size()));
+}
+
+// Where sparsifying saves nothing (a path graph: every edge is a row's strongest) or S is not a
+// weighted-graph Laplacian (a positive off-diagonal entry), the direct block Lanczos runs: the same
+// bits as asking for it.
+TEST(GeneralizedEigensolver, PreconditionedLobpcgFallsBackToTheDirectSolve)
+{
+  Eigen::SparseMatrix<double> path;
+  Eigen::VectorXd mass;
+  graphPencil(3000, false, path, mass);
+  Eigen::SparseMatrix<double> signed_entries = path;
+  signed_entries.coeffRef(10, 12) = signed_entries.coeffRef(12, 10) = 1e-3; // positive off-diagonal
+  signed_entries.coeffRef(10, 10) += 1e-3;
+  signed_entries.coeffRef(12, 12) += 1e-3;
+  signed_entries.makeCompressed();
+  for (const Eigen::SparseMatrix<double>* S : {&path, &signed_entries}) {
+    EigenSolverResult direct, fallback;
+    std::string error;
+    ASSERT_TRUE(solveSmallestEigenpairs(*S, mass, 20, sparseOptions(EigenMethod::kBlockLanczos), direct, error));
+    ASSERT_TRUE(solveSmallestEigenpairs(*S, mass, 20, sparseOptions(EigenMethod::kPreconditionedLobpcg), fallback,
+                                        error))
+        << error;
+    EXPECT_TRUE(direct.eigenvalues == fallback.eigenvalues);
+    EXPECT_TRUE(direct.vectors == fallback.vectors);
+  }
+}
+
+// No convergence within the allowed iterations is an error with a reason, not a wrong result.
+TEST(GeneralizedEigensolver, PreconditionedLobpcgNonConvergenceIsAnError)
+{
+  Eigen::SparseMatrix<double> S;
+  Eigen::VectorXd mass;
+  torusHeatKernelPencil(48, S, mass, true);
+  EigenSolverOptions options = sparseOptions(EigenMethod::kPreconditionedLobpcg);
+  options.max_iterations = 0; // the start vectors are the sparsified operator's: not yet S's
+  EigenSolverResult r;
+  std::string error;
+  EXPECT_FALSE(solveSmallestEigenpairs(S, mass, 21, options, r, error));
+  EXPECT_NE(error.find("LOBPCG"), std::string::npos) << error;
+  EXPECT_NE(error.find("did not converge"), std::string::npos) << error;
 }

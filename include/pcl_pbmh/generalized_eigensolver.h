@@ -25,6 +25,15 @@ enum class EigenMethod {
   kBlockLanczos,
   /// Spectra::SymGEigsShiftSolver: restarted single-vector Lanczos, one solve per vector.
   kSpectraLanczos,
+  /// LOBPCG on S itself (src/lobpcg.cpp), preconditioned by the Cholesky factor of a sparsified
+  /// S - sigma M (the edges of at least preconditioner_ratio of a row's strongest kernel value,
+  /// src/laplacian_sparsification.h) and started from that sparsified operator's eigenvectors
+  /// (block Lanczos on its shift-invert). It never factorises S, whose fill is what limits the
+  /// other methods on wide kernels and large clouds. Converged when every wanted pair's residual
+  /// ||S h - lambda M h||_{M^-1} is below lobpcg_tolerance times the largest wanted eigenvalue.
+  /// Needs a weighted-graph Laplacian (off-diagonal entries <= 0) and n <= band_size; otherwise,
+  /// or where sparsifying keeps more than half of S, the block Lanczos runs instead.
+  kPreconditionedLobpcg,
 };
 
 /** \brief Default of EigenSolverOptions::memory_limit_bytes: 3/4 of the memory this process can
@@ -48,7 +57,12 @@ struct EigenSolverOptions
   /// Convergence: residual ||A x - theta x||_M of every wanted Ritz pair of the shift-invert
   /// operator A below tolerance * theta (Spectra's criterion; the block Lanczos uses the same).
   double tolerance = 1e-10;
-  /// Maximum restarts per band.
+  /// kPreconditionedLobpcg: kept edge strength relative to the row's strongest (e^-2: pairs within
+  /// about sqrt(8 t) for the heat kernel, a sixth of its nonzeros).
+  double preconditioner_ratio = 0.1353352832366127;
+  /// kPreconditionedLobpcg: relative residual at convergence (see EigenMethod).
+  double lobpcg_tolerance = 1e-6;
+  /// Maximum restarts per band (block Lanczos, Spectra) or iterations (LOBPCG).
   int max_iterations = 1000;
   /// Eigenpairs computed per Lanczos run; larger n is solved band by band with deflation.
   int band_size = 200;
@@ -76,6 +90,7 @@ struct EigenSolverResult
   double shift = 0.0;          ///< shift sigma used (< 0), 1 / squared input units
   int lanczos_runs = 0;        ///< number of shift-invert Lanczos runs (0: dense solve)
   int operations = 0;          ///< right-hand sides solved with the factorisation (block solves count each column)
+  int lobpcg_iterations = 0;   ///< kPreconditionedLobpcg: LOBPCG iterations (0 on the other paths)
   double factorization_seconds = 0.0;
   double iteration_seconds = 0.0;
   std::size_t factor_nonzeros = 0;
@@ -91,7 +106,10 @@ struct EigenSolverResult
  * right-hand sides per solve) or Spectra::SymGEigsShiftSolver; both stop when every wanted Ritz
  * pair's residual is below options.tolerance times its Ritz value. n larger than band_size is
  * computed band by band: later bands deflate the converged vectors (M-orthogonal projection),
- * reusing the same factorisation.
+ * reusing the same factorisation. EigenMethod::kPreconditionedLobpcg factorises a sparsified
+ * S - sigma M instead (same shift) and refines on S by LOBPCG (see there); its statistics count
+ * the sparsified factor (factor_nonzeros), the start vectors' and the LOBPCG's preconditioner
+ * solves (operations) and both phases in iteration_seconds.
  *
  * \param[in] stiffness S, N x N, symmetric positive semidefinite (only the full matrix is read)
  * \param[in] mass diagonal of M, N entries > 0

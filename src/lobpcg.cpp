@@ -1,0 +1,336 @@
+/*
+ * pcl_pbmh (internal): block LOBPCG with soft locking (see lobpcg.h).
+ *
+ * State between iterations: X (N x m, M-orthonormal Ritz vectors), AX = S X, the Ritz values, and
+ * P (the previous update directions of the columns that were still active). AX is carried along by
+ * the same linear combinations as X, so S is applied once per iteration, to the new directions only.
+ */
+#include "lobpcg.h"
+#include "chunked_products.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <vector>
+
+namespace pcl_pbmh {
+namespace detail {
+namespace {
+
+using Eigen::Index;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+/// Relative eigenvalue of the Gram matrix below which SVQB drops a direction as dependent. The
+/// Gram matrix holds squared singular values: 1e-14 is a singular value of 1e-7 relative to the
+/// largest, below which a direction is mostly round-off of the others after normalisation.
+constexpr double kDependentDirection = 1e-14;
+
+/// M-orthonormalise the columns of Z (SVQB): with G = Z^T M Z and D = diag(G)^-1/2, the
+/// eigendecomposition D G D = U Sigma U^T gives Z := Z D U Sigma^-1/2, keeping only the
+/// eigen-directions with Sigma above kDependentDirection times the largest (so a rank-deficient Z
+/// loses columns instead of producing garbage). Returns the number of columns kept.
+Index
+svqb(MatrixXd& Z, const VectorXd& mass)
+{
+  if (Z.cols() == 0)
+    return 0;
+  MatrixXd G;
+  weightedInnerProducts(Z, mass, Z, G);
+  VectorXd scale(G.rows());
+  for (Index i = 0; i < G.rows(); ++i)
+    scale(i) = G(i, i) > 0.0 ? 1.0 / std::sqrt(G(i, i)) : 0.0;
+  MatrixXd scaled = scale.asDiagonal() * G * scale.asDiagonal();
+  scaled = 0.5 * (scaled + scaled.transpose()).eval();
+  Eigen::SelfAdjointEigenSolver<MatrixXd> eig(scaled);
+  const VectorXd& sigma = eig.eigenvalues(); // ascending
+  const double largest = sigma.size() > 0 ? sigma(sigma.size() - 1) : 0.0;
+  Index first = 0;
+  while (first < sigma.size() && !(sigma(first) > kDependentDirection * largest))
+    ++first;
+  const Index kept = sigma.size() - first;
+  MatrixXd C = scale.asDiagonal() * eig.eigenvectors().rightCols(kept);
+  for (Index j = 0; j < kept; ++j)
+    C.col(j) /= std::sqrt(sigma(first + j));
+  MatrixXd orthonormal(Z.rows(), kept);
+  combineColumns(Z, C, 1.0, 0.0, orthonormal);
+  Z.swap(orthonormal);
+  return kept;
+}
+
+/// M-orthonormalise Y (N x k) by Cholesky QR, applying the same transform to AY = S Y; SVQB (which
+/// drops dependent directions, recomputing AY) where the Gram matrix is too badly conditioned.
+/// Returns false if SVQB was needed: AY then has to be recomputed by the caller.
+bool
+orthonormalizeWithImage(MatrixXd& Y, MatrixXd* AY, const VectorXd& mass)
+{
+  if (Y.cols() == 0)
+    return true;
+  MatrixXd G;
+  weightedInnerProducts(Y, mass, Y, G);
+  Eigen::LLT<MatrixXd> llt(G);
+  if (llt.info() == Eigen::Success) {
+    const VectorXd d = llt.matrixL().toDenseMatrix().diagonal();
+    if (d.minCoeff() > 1e-6 * d.maxCoeff()) {
+      const MatrixXd inverse = llt.matrixU().solve(MatrixXd::Identity(Y.cols(), Y.cols()));
+      MatrixXd none(Y.rows(), 0);
+      updateRowsInPlace(Y, inverse, none, MatrixXd(0, Y.cols()));
+      if (AY)
+        updateRowsInPlace(*AY, inverse, none, MatrixXd(0, Y.cols()));
+      return true;
+    }
+  }
+  svqb(Y, mass);
+  return false;
+}
+
+/// Rayleigh-Ritz of S on [X, W, P] (X M-orthonormal Ritz vectors, X^T S X = diag(values); W and
+/// P each M-orthonormal, W roughly M-orthogonal to X): the generalized projected problem with the
+/// computed Gram matrix (not assumed to be I off its diagonal blocks). On output C holds the m
+/// smallest Ritz vectors' coefficients, rows in the order X, W, P. Returns false when the Gram
+/// matrix is not safely positive definite (the caller then drops P).
+bool
+projectedEigenvectors(const MatrixXd& X, const VectorXd& values, const MatrixXd& W,
+                      const MatrixXd& AW, const MatrixXd& P, const MatrixXd& AP, const VectorXd& mass, MatrixXd& C,
+                      VectorXd& ritz)
+{
+  const Index m = X.cols(), kw = W.cols(), kp = P.cols(), k = m + kw + kp;
+  MatrixXd H = MatrixXd::Zero(k, k), G = MatrixXd::Identity(k, k), block;
+  H.topLeftCorner(m, m).diagonal() = values;
+  auto put = [](MatrixXd& target, Index row, Index col, const MatrixXd& value) {
+    target.block(row, col, value.rows(), value.cols()) = value;
+    if (row != col)
+      target.block(col, row, value.cols(), value.rows()) = value.transpose();
+  };
+  innerProducts(X, AW, block);
+  put(H, 0, m, block);
+  innerProducts(W, AW, block);
+  put(H, m, m, 0.5 * (block + block.transpose()));
+  weightedInnerProducts(X, mass, W, block);
+  put(G, 0, m, block);
+  if (kp > 0) {
+    innerProducts(X, AP, block);
+    put(H, 0, m + kw, block);
+    innerProducts(W, AP, block);
+    put(H, m, m + kw, block);
+    innerProducts(P, AP, block);
+    put(H, m + kw, m + kw, 0.5 * (block + block.transpose()));
+    weightedInnerProducts(X, mass, P, block);
+    put(G, 0, m + kw, block);
+    weightedInnerProducts(W, mass, P, block);
+    put(G, m, m + kw, block);
+  }
+  Eigen::LLT<MatrixXd> llt(G);
+  if (llt.info() != Eigen::Success)
+    return false;
+  const VectorXd d = llt.matrixL().toDenseMatrix().diagonal();
+  if (!(d.minCoeff() > 1e-4 * d.maxCoeff())) // condition of G above ~1e8: Ritz vectors would lose accuracy
+    return false;
+  // L^-1 H L^-T, its eigenvectors U, and C = L^-T U.
+  MatrixXd reduced = llt.matrixL().solve(H);
+  reduced = llt.matrixL().solve(reduced.transpose()).eval();
+  reduced = 0.5 * (reduced + reduced.transpose()).eval();
+  Eigen::SelfAdjointEigenSolver<MatrixXd> eig(reduced);
+  if (eig.info() != Eigen::Success)
+    return false;
+  ritz = eig.eigenvalues().head(m);
+  C = llt.matrixU().solve(eig.eigenvectors().leftCols(m));
+  return true;
+}
+
+/// With C = [Cx; Cw; Cp] the Ritz coefficients on [X, W, P] and `active` the columns that get a
+/// next step: X := X Cx + W Cw + P Cp and P := W Cw_a + P Cp_a (the active columns' update
+/// directions), chunk of rows by chunk of rows, P in place where its columns suffice.
+void
+applyRitzUpdate(MatrixXd& X, const MatrixXd& W, MatrixXd& P, const MatrixXd& C, const std::vector<Index>& active)
+{
+  const Index m = X.cols(), kw = W.cols(), kp = P.cols(), ka = static_cast<Index>(active.size());
+  const MatrixXd Cx = C.topRows(m), Cw = C.middleRows(m, kw), Cp = C.bottomRows(kp);
+  MatrixXd Cwa(kw, ka), Cpa(kp, ka);
+  for (Index a = 0; a < ka; ++a) {
+    Cwa.col(a) = Cw.col(active[static_cast<std::size_t>(a)]);
+    Cpa.col(a) = Cp.col(active[static_cast<std::size_t>(a)]);
+  }
+  const bool in_place = ka <= kp;
+  MatrixXd grown;
+  if (!in_place)
+    grown.resize(X.rows(), ka);
+  const Index rows = X.rows(), chunks = (rows + kChunkRows - 1) / kChunkRows;
+#pragma omp parallel for schedule(static)
+  for (Index c = 0; c < chunks; ++c) {
+    const Index begin = c * kChunkRows, size = std::min(kChunkRows, rows - begin);
+    MatrixXd x = X.middleRows(begin, size) * Cx;
+    x.noalias() += W.middleRows(begin, size) * Cw;
+    MatrixXd p = W.middleRows(begin, size) * Cwa;
+    if (kp > 0) {
+      x.noalias() += P.middleRows(begin, size) * Cp;
+      p.noalias() += P.middleRows(begin, size) * Cpa;
+    }
+    X.middleRows(begin, size) = x;
+    if (in_place)
+      P.block(begin, 0, size, ka) = p;
+    else
+      grown.middleRows(begin, size) = p;
+  }
+  if (in_place)
+    P.conservativeResize(Eigen::NoChange, ka);
+  else
+    P.swap(grown);
+}
+
+} // namespace
+
+bool
+lobpcgSmallest(const BlockOperator& stiffness, const BlockOperator& preconditioner, const VectorXd& mass,
+               MatrixXd start, const LobpcgOptions& options, LobpcgResult& result, std::string& error)
+{
+  result = LobpcgResult();
+  const Index N = mass.size();
+  const int nev = options.nev;
+  if (start.rows() != N || nev < 1 || start.cols() < nev || 3 * start.cols() > N) {
+    std::ostringstream s;
+    s << "LOBPCG: a start block of " << start.cols() << " columns for " << nev << " pairs does not fit " << N
+      << " rows";
+    error = s.str();
+    return false;
+  }
+  MatrixXd X = std::move(start);
+  svqb(X, mass);
+  svqb(X, mass); // a second pass restores orthonormality lost to a badly conditioned start
+  if (X.cols() < nev) {
+    error = "LOBPCG: the start block has fewer independent columns than wanted pairs";
+    return false;
+  }
+  const Index m = X.cols();
+  MatrixXd AX;
+  stiffness(X, AX);
+  result.stiffness_columns += static_cast<int>(m);
+  VectorXd values;
+  {
+    MatrixXd H;
+    innerProducts(X, AX, H);
+    H = 0.5 * (H + H.transpose()).eval();
+    Eigen::SelfAdjointEigenSolver<MatrixXd> eig(H);
+    if (eig.info() != Eigen::Success) {
+      error = "LOBPCG: Rayleigh-Ritz eigen solve failed";
+      return false;
+    }
+    values = eig.eigenvalues();
+    const MatrixXd none(N, 0), no_coefficients(0, m);
+    updateRowsInPlace(X, eig.eigenvectors(), none, no_coefficients);
+    updateRowsInPlace(AX, eig.eigenvectors(), none, no_coefficients);
+  }
+
+  const VectorXd inverse_mass = mass.cwiseInverse();
+  MatrixXd P(N, 0), AP(N, 0);
+  // Kept across iterations: while the active set keeps its size they are not reallocated (fresh
+  // N x k blocks cost a page fault per 4 KB, a large share of the time at a million points).
+  MatrixXd Ra, W, AW;
+  std::vector<Index> active;
+  for (int iteration = 0;; ++iteration) {
+    // Residuals of the wanted columns, in the M^-1 norm (the dual norm of M-orthonormal vectors),
+    // relative to the largest wanted Ritz value.
+    const double lambda_scale = std::max(values(nev - 1), std::numeric_limits<double>::min());
+    std::vector<double> norms(static_cast<std::size_t>(nev));
+#pragma omp parallel for schedule(static)
+    for (Index j = 0; j < nev; ++j) {
+      const VectorXd r = AX.col(j) - values(j) * mass.cwiseProduct(X.col(j));
+      norms[static_cast<std::size_t>(j)] = std::sqrt(r.cwiseAbs2().dot(inverse_mass)) / lambda_scale;
+    }
+    active.clear();
+    double worst = 0.0;
+    for (Index j = 0; j < nev; ++j) {
+      worst = std::max(worst, norms[static_cast<std::size_t>(j)]);
+      if (!(norms[static_cast<std::size_t>(j)] <= options.tolerance))
+        active.push_back(j);
+    }
+    result.worst_residual = worst;
+    result.iterations = iteration;
+    if (options.progress)
+      options.progress(nev - static_cast<int>(active.size()));
+    if (active.empty())
+      break;
+    if (iteration >= options.max_iterations) {
+      std::ostringstream s;
+      s << "eigen solver did not converge (LOBPCG: " << nev - static_cast<int>(active.size()) << " of " << nev
+        << " pairs after " << iteration << " iterations, worst relative residual " << worst << ")";
+      error = s.str();
+      return false;
+    }
+    // New directions: preconditioned residuals of the active columns, M-orthogonalised against X
+    // (one pass: the Rayleigh-Ritz below uses the computed Gram matrix, so a remainder is harmless)
+    // and M-orthonormalised.
+    {
+      Ra.resize(N, static_cast<Index>(active.size()));
+#pragma omp parallel for schedule(static)
+      for (Index a = 0; a < Ra.cols(); ++a) {
+        const Index j = active[static_cast<std::size_t>(a)];
+        Ra.col(a) = AX.col(j) - values(j) * mass.cwiseProduct(X.col(j));
+      }
+      preconditioner(Ra, W);
+      result.preconditioned_columns += static_cast<int>(Ra.cols());
+    }
+    MatrixXd coefficients;
+    weightedInnerProducts(X, mass, W, coefficients);
+    combineColumns(X, coefficients, -1.0, 1.0, W);
+    orthonormalizeWithImage(W, nullptr, mass);
+    if (W.cols() == 0) {
+      error = "LOBPCG: no new search directions (the preconditioner maps the residuals into the current basis)";
+      return false;
+    }
+    stiffness(W, AW);
+    result.stiffness_columns += static_cast<int>(W.cols());
+    if (!orthonormalizeWithImage(P, &AP, mass)) {
+      stiffness(P, AP);
+      result.stiffness_columns += static_cast<int>(P.cols());
+    }
+    MatrixXd C;
+    VectorXd ritz;
+    bool projected = projectedEigenvectors(X, values, W, AW, P, AP, mass, C, ritz);
+    if (!projected && P.cols() > 0) {
+      // [X, W, P] is numerically dependent (P nearly in the span of X and W, as happens near
+      // convergence): restart the conjugate directions.
+      P.resize(N, 0);
+      AP.resize(N, 0);
+      projected = projectedEigenvectors(X, values, W, AW, P, AP, mass, C, ritz);
+    }
+    if (!projected && W.cols() > 0) {
+      // W itself too close to X after one pass: orthogonalise it fully and try once more.
+      orthogonalizeAgainst(X, mass, W);
+      svqb(W, mass);
+      stiffness(W, AW);
+      result.stiffness_columns += static_cast<int>(W.cols());
+      projected = projectedEigenvectors(X, values, W, AW, P, AP, mass, C, ritz);
+    }
+    if (!projected) {
+      error = "LOBPCG: Rayleigh-Ritz eigen solve failed (search space numerically dependent)";
+      return false;
+    }
+    applyRitzUpdate(X, W, P, C, active);
+    applyRitzUpdate(AX, AW, AP, C, active);
+    values = ritz;
+  }
+  // Final Rayleigh-Ritz of the wanted columns with their own Gram matrix: removes the slow drift
+  // of X's M-orthonormality over the iterations (each update assumed it exact).
+  X.conservativeResize(Eigen::NoChange, nev);
+  AX.conservativeResize(Eigen::NoChange, nev);
+  MatrixXd G, H;
+  weightedInnerProducts(X, mass, X, G);
+  innerProducts(X, AX, H);
+  Eigen::GeneralizedSelfAdjointEigenSolver<MatrixXd> eig(0.5 * (H + H.transpose()), 0.5 * (G + G.transpose()));
+  if (eig.info() != Eigen::Success) {
+    error = "LOBPCG: final Rayleigh-Ritz failed";
+    return false;
+  }
+  result.values = eig.eigenvalues();
+  result.vectors.resize(N, nev);
+  combineColumns(X, eig.eigenvectors(), 1.0, 0.0, result.vectors);
+  return true;
+}
+
+} // namespace detail
+} // namespace pcl_pbmh

@@ -1,0 +1,61 @@
+/*
+ * pcl_pbmh (internal): Y = S X for a symmetric sparse S and a tall dense block X, in parallel and
+ * with the same bits for any thread count.
+ *
+ * Why not Eigen's S * X: with column-major X, each nonzero S_ij reads X's row j as b values a whole
+ * column apart (one cache line each), and Eigen's sparse-dense product runs on one thread. Here X is
+ * transposed slab by slab (kSlabColumns columns), so a point's values are contiguous, and every output
+ * row i = column i of S (S is symmetric) is summed by one thread in the order of S's storage.
+ */
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+#include <algorithm>
+
+namespace pcl_pbmh {
+namespace detail {
+
+/// Columns of X per transposed slab: 32 doubles are 4 cache lines per point, and a slab of a
+/// million points (256 MB) stays far below the block itself.
+constexpr Eigen::Index kSlabColumns = 32;
+
+/// The transposed slabs of symmetricTimesBlock(), kept by the caller between products: at a
+/// million points each is 256 MB, and fresh memory costs a page fault per 4 KB.
+struct SlabWorkspace
+{
+  Eigen::MatrixXd transposed_input;
+  Eigen::MatrixXd transposed_output;
+};
+
+/// Y = S X. S: N x N symmetric with both triangles stored (column major); X: N x b; Y resized.
+inline void
+symmetricTimesBlock(const Eigen::SparseMatrix<double>& S, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
+                    SlabWorkspace& workspace)
+{
+  using Index = Eigen::Index;
+  const Index N = S.cols(), b = X.cols();
+  Y.resize(N, b);
+  Eigen::MatrixXd& Xt = workspace.transposed_input;
+  Eigen::MatrixXd& Yt = workspace.transposed_output;
+  for (Index first = 0; first < b; first += kSlabColumns) {
+    const Index width = std::min(kSlabColumns, b - first);
+    if (Xt.rows() != kSlabColumns || Xt.cols() != N) { // full-size slabs, allocated once
+      Xt.resize(kSlabColumns, N);
+      Yt.resize(kSlabColumns, N);
+    }
+    Xt.topRows(width) = X.middleCols(first, width).transpose();
+#pragma omp parallel for schedule(dynamic, 4096)
+    for (Index c = 0; c < N; ++c) {
+      auto y = Yt.col(c).head(width);
+      y.setZero();
+      for (Eigen::SparseMatrix<double>::InnerIterator it(S, c); it; ++it)
+        y.noalias() += it.value() * Xt.col(it.row()).head(width);
+    }
+    Y.middleCols(first, width) = Yt.topRows(width).transpose();
+  }
+}
+
+} // namespace detail
+} // namespace pcl_pbmh
