@@ -47,6 +47,9 @@ find_package(Boost REQUIRED)
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_library(SUITESPARSE_CONFIG_LIBRARY suitesparseconfig REQUIRED)
+# BLAS (libblas.so from libblas-dev or OpenBLAS, which libsuitesparse-dev depends on): dgemm for
+# the LOBPCG's dense block products (src/blas_block_products.h).
+find_library(BLAS_LIBRARY blas REQUIRED)
 
 set(PCL_PBMH_PCL_LIBS pcl_common pcl_io pcl_search pcl_kdtree pcl_features)
 # FLANN 1.9 (Debian) headers call LZ4, but PCL's FLANN::FLANN target does not link it (flann.pc
@@ -72,7 +75,7 @@ target_include_directories(pcl_pbmh SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
 target_compile_definitions(pcl_pbmh PUBLIC ${PCL_DEFINITIONS})
 target_link_libraries(pcl_pbmh
   PUBLIC ${PCL_PBMH_PCL_LIBS} Eigen3::Eigen Spectra::Spectra OpenMP::OpenMP_CXX ${PCL_PBMH_LZ4_LIBRARY}
-  PRIVATE ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY})
+  PRIVATE ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY} ${BLAS_LIBRARY})
 target_compile_options(pcl_pbmh PRIVATE -Wall -Wextra)
 # The public headers are C++17: consumers of the installed package get it through the target.
 target_compile_features(pcl_pbmh PUBLIC cxx_std_17)

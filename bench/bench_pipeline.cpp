@@ -4,7 +4,8 @@
  *   bench_pipeline [--sizes 4000,100000,250000,1000000] [--sampling fibonacci,random] [--bases 100]
  *                  [--stages knn,areas,parameters,operator,basis,transform] [--threads T]
  *                  [--csv FILE] [--json FILE] [--no-extrapolate] [--local-t] [--factorization cholmod|eigen]
- *                  [--method block|spectra|lobpcg] [--block-size B]
+ *                  [--method auto|block|spectra|lobpcg] [--block-size B]
+ *                  [--preconditioner-ratio R] [--lobpcg-tolerance T]
  *                  [--t-factor C] [--cutoff C] [--tolerance TOL] [--memory-limit GIB] [--seed S] [--label TEXT]
  *
  * For every (size, sampling) a unit sphere is generated (pcl_pbmh::makeSphere; only x, y, z are
@@ -73,8 +74,10 @@ struct Options
   bool extrapolate = true;
   bool local_t = false; ///< --local-t: a heat time per pair (HeatKernelOptions::local_heat_time, off by default as in the library)
   pcl_pbmh::Factorization factorization = pcl_pbmh::Factorization::kCholmodSupernodal;
-  pcl_pbmh::EigenMethod method = pcl_pbmh::EigenMethod::kBlockLanczos;
+  pcl_pbmh::EigenMethod method = pcl_pbmh::EigenMethod::kAutomatic; ///< the library's default
   int block_size = 0; ///< 0: library default
+  double preconditioner_ratio = 0.0; ///< 0: library default
+  double lobpcg_tolerance = 0.0;     ///< 0: library default
   double t_factor = 0.0; ///< 0: automatic rule
   double cutoff = 0.0;   ///< 0: library default
   double tolerance = 0.0; ///< 0: library default
@@ -367,6 +370,10 @@ runStages(const Options& o, long size, pcl_pbmh::Sampling sampling, RunRecord& r
   options.solver.factorization = o.factorization;
   options.solver.method = o.method;
   options.solver.block_size = o.block_size;
+  if (o.preconditioner_ratio > 0.0)
+    options.solver.preconditioner_ratio = o.preconditioner_ratio;
+  if (o.lobpcg_tolerance > 0.0)
+    options.solver.lobpcg_tolerance = o.lobpcg_tolerance;
   if (o.tolerance > 0.0)
     options.solver.tolerance = o.tolerance;
   if (o.memory_limit_gib > 0.0)
@@ -584,7 +591,8 @@ printUsage()
   std::printf("usage: bench_pipeline [--sizes N,N,..] [--sampling fibonacci,random] [--bases n]\n"
               "       [--stages knn,areas,parameters,operator,basis,transform] [--threads T]\n"
               "       [--csv FILE] [--json FILE] [--no-extrapolate] [--local-t] [--factorization cholmod|eigen]\n"
-              "       [--method block|spectra|lobpcg] [--block-size B]\n"
+              "       [--method auto|block|spectra|lobpcg] [--block-size B]\n"
+              "       [--preconditioner-ratio R] [--lobpcg-tolerance T]\n"
               "       [--t-factor C] [--cutoff C] [--tolerance TOL] [--memory-limit GIB] [--seed S] [--label TEXT]\n");
 }
 
@@ -639,7 +647,9 @@ main(int argc, char** argv)
     }
     else if (arg == "--method") {
       const std::string m = next();
-      if (m == "block")
+      if (m == "auto")
+        o.method = pcl_pbmh::EigenMethod::kAutomatic;
+      else if (m == "block")
         o.method = pcl_pbmh::EigenMethod::kBlockLanczos;
       else if (m == "spectra")
         o.method = pcl_pbmh::EigenMethod::kSpectraLanczos;
@@ -652,6 +662,10 @@ main(int argc, char** argv)
     }
     else if (arg == "--block-size")
       o.block_size = std::atoi(next().c_str());
+    else if (arg == "--preconditioner-ratio")
+      o.preconditioner_ratio = std::atof(next().c_str());
+    else if (arg == "--lobpcg-tolerance")
+      o.lobpcg_tolerance = std::atof(next().c_str());
     else if (arg == "--t-factor")
       o.t_factor = std::atof(next().c_str());
     else if (arg == "--cutoff")
@@ -710,7 +724,8 @@ main(int argc, char** argv)
               "cutoff: %s\n",
               o.bases, o.extrapolate ? "on" : "off",
               o.factorization == pcl_pbmh::Factorization::kCholmodSupernodal ? "cholmod" : "eigen",
-              o.method == pcl_pbmh::EigenMethod::kBlockLanczos     ? "block"
+              o.method == pcl_pbmh::EigenMethod::kAutomatic        ? "auto (block unless over the memory limit)"
+              : o.method == pcl_pbmh::EigenMethod::kBlockLanczos   ? "block"
               : o.method == pcl_pbmh::EigenMethod::kSpectraLanczos ? "spectra"
                                                                    : "lobpcg",
               o.block_size > 0 ? std::to_string(o.block_size).c_str() : "automatic",
@@ -718,6 +733,10 @@ main(int argc, char** argv)
                (o.local_t ? ", local per pair" : ", one for the cloud"))
                   .c_str(),
               o.cutoff > 0.0 ? num(o.cutoff).c_str() : "default");
+  if (o.preconditioner_ratio > 0.0 || o.lobpcg_tolerance > 0.0)
+    std::printf("# LOBPCG: preconditioner ratio %s, tolerance %s\n",
+                o.preconditioner_ratio > 0.0 ? num(o.preconditioner_ratio).c_str() : "default",
+                o.lobpcg_tolerance > 0.0 ? num(o.lobpcg_tolerance).c_str() : "default");
   std::fflush(stdout);
 
   std::vector<RunRecord> records;

@@ -51,9 +51,8 @@ randomBlock(Index rows, Index cols, std::uint64_t& state)
 bool
 choleskyQR(MatrixXd& W, const VectorXd& mass, MatrixXd& R)
 {
-  const MatrixXd MW = mass.asDiagonal() * W;
   MatrixXd G;
-  innerProducts(W, MW, G);
+  weightedInnerProducts(W, mass, W, G);
   Eigen::LLT<MatrixXd> llt(G);
   if (llt.info() != Eigen::Success)
     return false;
@@ -61,7 +60,7 @@ choleskyQR(MatrixXd& W, const VectorXd& mass, MatrixXd& R)
   const VectorXd d = R.diagonal().cwiseAbs();
   if (!(d.minCoeff() > 1e-6 * d.maxCoeff()))
     return false;
-  W = R.triangularView<Eigen::Upper>().solve<Eigen::OnTheRight>(W);
+  R.triangularView<Eigen::Upper>().solveInPlace<Eigen::OnTheRight>(W);
   return true;
 }
 
@@ -72,9 +71,10 @@ choleskyQR(MatrixXd& W, const VectorXd& mass, MatrixXd& R)
 /// complete and in that range.
 void
 orthonormalizeBlock(MatrixXd& W, const Eigen::Ref<const MatrixXd>& V, const VectorXd& mass,
-                    const BlockOperator& apply, std::uint64_t& state, int& applications, MatrixXd& R)
+                    const BlockOperator& apply, std::uint64_t& state, int& applications, MatrixXd& R,
+                    MatrixXd& original)
 {
-  const MatrixXd original = W;
+  original = W; // the caller's buffer: the same size every block, so no fresh pages
   MatrixXd R1, R2;
   if (choleskyQR(W, mass, R1) && choleskyQR(W, mass, R2)) {
     R = R2 * R1;
@@ -145,7 +145,8 @@ blockLanczosLargest(const BlockOperator& apply, const VectorXd& mass, const Bloc
   result.applications += b;
   ++result.block_applications;
   MatrixXd R;
-  orthonormalizeBlock(W, V.leftCols(0), mass, apply, state, result.applications, R);
+  MatrixXd saved; // orthonormalizeBlock's copy of W, reused block after block
+  orthonormalizeBlock(W, V.leftCols(0), mass, apply, state, result.applications, R, saved);
   V.leftCols(b) = W;
   int m = b;
 
@@ -163,7 +164,7 @@ blockLanczosLargest(const BlockOperator& apply, const VectorXd& mass, const Bloc
       ++result.block_applications;
       const MatrixXd C = orthogonalizeAgainst(V.leftCols(m), mass, W);
       T.block(0, m - b, m, b) = C;
-      orthonormalizeBlock(W, V.leftCols(m), mass, apply, state, result.applications, R);
+      orthonormalizeBlock(W, V.leftCols(m), mass, apply, state, result.applications, R, saved);
       T.block(m, m - b, b, b) = R;
       V.middleCols(m, b) = W;
       m += b;

@@ -192,39 +192,56 @@ public:
   {
     x = solver_.solve(b);
   }
-  /// Many right-hand sides through cholmod_l_solve2, which keeps its solution and workspace
-  /// blocks between calls: cholmod_solve (Eigen's wrapper) allocates them afresh for every call,
-  /// and at a million points those N x b blocks are hundreds of MB each, so every solve paid for
-  /// page faults on fresh memory (measured: a quarter of the LOBPCG's time at 250,000 points went
-  /// to the kernel). Same arithmetic, same bits.
+  /// Many right-hand sides through cholmod_l_solve2, writing straight into x and keeping CHOLMOD's
+  /// workspace block between calls: cholmod_solve (Eigen's wrapper) allocates the solution and the
+  /// workspace afresh for every call and copies the solution out, and at a million points those
+  /// N x b blocks are hundreds of MB each, so every solve paid for page faults on fresh memory
+  /// (measured: a quarter of the LOBPCG's time at 250,000 points went to the kernel) and held two
+  /// more blocks at its peak. Same arithmetic, same bits.
   void
   solve(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const override
   {
-    cholmod_dense rhs;
-    rhs.nrow = static_cast<std::size_t>(b.rows());
-    rhs.ncol = static_cast<std::size_t>(b.cols());
-    rhs.nzmax = rhs.nrow * rhs.ncol;
-    rhs.d = rhs.nrow;
-    rhs.x = const_cast<double*>(b.data());
-    rhs.z = nullptr;
-    rhs.xtype = CHOLMOD_REAL;
-    rhs.dtype = CHOLMOD_DOUBLE;
-    if (!cholmod_l_solve2(CHOLMOD_A, solver_.factor(), &rhs, nullptr, &solution_, nullptr, &workspace_y_,
-                          &workspace_e_, &solver_.cholmod())) {
-      x = solver_.solve(b); // out of memory for the workspace: the allocating path
-      return;
+    x.resize(b.rows(), b.cols());
+    cholmod_dense rhs = denseView(const_cast<double*>(b.data()), b.rows(), b.cols());
+    cholmod_dense solution = denseView(x.data(), x.rows(), x.cols());
+    cholmod_dense* solution_handle = &solution;
+    const int ok = cholmod_l_solve2(CHOLMOD_A, solver_.factor(), &rhs, nullptr, &solution_handle, nullptr,
+                                    &workspace_y_, &workspace_e_, &solver_.cholmod());
+    if (solution_handle != &solution) {
+      // CHOLMOD replaced the view (it never should: the sizes match); take its block and free it.
+      if (ok && solution_handle)
+        x = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(solution_handle->x), b.rows(), b.cols());
+      if (solution_handle)
+        cholmod_l_free_dense(&solution_handle, &solver_.cholmod());
     }
-    x = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(solution_->x), b.rows(), b.cols());
+    if (!ok)
+      x = solver_.solve(b); // out of memory for the workspace: the allocating path
   }
   std::size_t nonzeros() const override { return lnz_; }
   ~CholmodFactor() override
   {
-    for (cholmod_dense** block : {&solution_, &workspace_y_, &workspace_e_})
+    for (cholmod_dense** block : {&workspace_y_, &workspace_e_})
       if (*block)
         cholmod_l_free_dense(block, &solver_.cholmod());
   }
 
 private:
+  /// A CHOLMOD header over a column-major block (no copy).
+  static cholmod_dense
+  denseView(double* data, Eigen::Index rows, Eigen::Index cols)
+  {
+    cholmod_dense d;
+    d.nrow = static_cast<std::size_t>(rows);
+    d.ncol = static_cast<std::size_t>(cols);
+    d.nzmax = d.nrow * d.ncol;
+    d.d = d.nrow;
+    d.x = data;
+    d.z = nullptr;
+    d.xtype = CHOLMOD_REAL;
+    d.dtype = CHOLMOD_DOUBLE;
+    return d;
+  }
+
   /// Eigen's CHOLMOD wrapper, with access to its factor for cholmod_l_solve2.
   class Solver : public Eigen::CholmodSupernodalLLT<FactorMatrix, Eigen::Lower>
   {
@@ -261,7 +278,6 @@ private:
 
   mutable Solver solver_;
   std::size_t lnz_ = 0;
-  mutable cholmod_dense* solution_ = nullptr;
   mutable cholmod_dense* workspace_y_ = nullptr;
   mutable cholmod_dense* workspace_e_ = nullptr;
 };
@@ -619,9 +635,31 @@ defaultMemoryLimitBytes()
   return limit;
 }
 
+namespace {
+
+/// The method EigenMethod::kAutomatic runs: the direct block Lanczos if its estimate fits the
+/// memory limit, else the preconditioned LOBPCG.
+EigenMethod
+automaticMethod(Eigen::Index rows, Eigen::Index nonzeros, int n, const EigenSolverOptions& options)
+{
+  EigenSolverOptions direct = options;
+  direct.method = EigenMethod::kBlockLanczos;
+  if (options.memory_limit_bytes == 0 ||
+      estimateEigenSolverBytes(rows, nonzeros, n, direct) <= options.memory_limit_bytes)
+    return EigenMethod::kBlockLanczos;
+  return EigenMethod::kPreconditionedLobpcg;
+}
+
+} // namespace
+
 std::size_t
 estimateEigenSolverBytes(Eigen::Index rows, Eigen::Index nonzeros, int n, const EigenSolverOptions& options)
 {
+  if (options.method == EigenMethod::kAutomatic) {
+    EigenSolverOptions chosen = options;
+    chosen.method = automaticMethod(rows, nonzeros, n, options);
+    return estimateEigenSolverBytes(rows, nonzeros, n, chosen);
+  }
   const double N = static_cast<double>(rows);
   const double bases = static_cast<double>(std::max(n, 0));
   double bytes = 0.0;
@@ -691,6 +729,11 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
         error = "stiffness matrix has non-finite entries";
         return false;
       }
+  if (options.method == EigenMethod::kAutomatic) {
+    EigenSolverOptions chosen = options;
+    chosen.method = automaticMethod(N, stiffness.nonZeros(), n, options);
+    return solveSmallestEigenpairs(stiffness, mass, n, chosen, result, error);
+  }
   const std::size_t estimate = estimateEigenSolverBytes(N, stiffness.nonZeros(), n, options);
   if (options.memory_limit_bytes > 0 && estimate > options.memory_limit_bytes) {
     error = memoryLimitError(static_cast<double>(estimate), static_cast<double>(options.memory_limit_bytes), "");

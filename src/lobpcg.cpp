@@ -6,6 +6,7 @@
  * the same linear combinations as X, so S is applied once per iteration, to the new directions only.
  */
 #include "lobpcg.h"
+#include "blas_block_products.h"
 #include "chunked_products.h"
 
 #include <Eigen/Cholesky>
@@ -30,6 +31,14 @@ using Eigen::VectorXd;
 /// largest, below which a direction is mostly round-off of the others after normalisation.
 constexpr double kDependentDirection = 1e-14;
 
+/// Y := Y C in place (C square), chunk of rows by chunk of rows.
+void
+transformInPlace(MatrixXd& Y, const MatrixXd& C)
+{
+  blasCombineByRows(Y.rows(), {{&Y, &C}}, C.cols(),
+                    [&Y](Index begin, Index size, const MatrixXd& rows) { Y.middleRows(begin, size) = rows; });
+}
+
 /// M-orthonormalise the columns of Z (SVQB): with G = Z^T M Z and D = diag(G)^-1/2, the
 /// eigendecomposition D G D = U Sigma U^T gives Z := Z D U Sigma^-1/2, keeping only the
 /// eigen-directions with Sigma above kDependentDirection times the largest (so a rank-deficient Z
@@ -40,7 +49,7 @@ svqb(MatrixXd& Z, const VectorXd& mass)
   if (Z.cols() == 0)
     return 0;
   MatrixXd G;
-  weightedInnerProducts(Z, mass, Z, G);
+  blasWeightedInnerProducts(Z, mass, Z, G);
   VectorXd scale(G.rows());
   for (Index i = 0; i < G.rows(); ++i)
     scale(i) = G(i, i) > 0.0 ? 1.0 / std::sqrt(G(i, i)) : 0.0;
@@ -57,7 +66,7 @@ svqb(MatrixXd& Z, const VectorXd& mass)
   for (Index j = 0; j < kept; ++j)
     C.col(j) /= std::sqrt(sigma(first + j));
   MatrixXd orthonormal(Z.rows(), kept);
-  combineColumns(Z, C, 1.0, 0.0, orthonormal);
+  blasCombineColumns(Z, C, 1.0, 0.0, orthonormal);
   Z.swap(orthonormal);
   return kept;
 }
@@ -71,16 +80,15 @@ orthonormalizeWithImage(MatrixXd& Y, MatrixXd* AY, const VectorXd& mass)
   if (Y.cols() == 0)
     return true;
   MatrixXd G;
-  weightedInnerProducts(Y, mass, Y, G);
+  blasWeightedInnerProducts(Y, mass, Y, G);
   Eigen::LLT<MatrixXd> llt(G);
   if (llt.info() == Eigen::Success) {
     const VectorXd d = llt.matrixL().toDenseMatrix().diagonal();
     if (d.minCoeff() > 1e-6 * d.maxCoeff()) {
       const MatrixXd inverse = llt.matrixU().solve(MatrixXd::Identity(Y.cols(), Y.cols()));
-      MatrixXd none(Y.rows(), 0);
-      updateRowsInPlace(Y, inverse, none, MatrixXd(0, Y.cols()));
+      transformInPlace(Y, inverse);
       if (AY)
-        updateRowsInPlace(*AY, inverse, none, MatrixXd(0, Y.cols()));
+        transformInPlace(*AY, inverse);
       return true;
     }
   }
@@ -106,22 +114,22 @@ projectedEigenvectors(const MatrixXd& X, const VectorXd& values, const MatrixXd&
     if (row != col)
       target.block(col, row, value.cols(), value.rows()) = value.transpose();
   };
-  innerProducts(X, AW, block);
+  blasInnerProducts(X, AW, block);
   put(H, 0, m, block);
-  innerProducts(W, AW, block);
+  blasInnerProducts(W, AW, block);
   put(H, m, m, 0.5 * (block + block.transpose()));
-  weightedInnerProducts(X, mass, W, block);
+  blasWeightedInnerProducts(X, mass, W, block);
   put(G, 0, m, block);
   if (kp > 0) {
-    innerProducts(X, AP, block);
+    blasInnerProducts(X, AP, block);
     put(H, 0, m + kw, block);
-    innerProducts(W, AP, block);
+    blasInnerProducts(W, AP, block);
     put(H, m, m + kw, block);
-    innerProducts(P, AP, block);
+    blasInnerProducts(P, AP, block);
     put(H, m + kw, m + kw, 0.5 * (block + block.transpose()));
-    weightedInnerProducts(X, mass, P, block);
+    blasWeightedInnerProducts(X, mass, P, block);
     put(G, 0, m + kw, block);
-    weightedInnerProducts(W, mass, P, block);
+    blasWeightedInnerProducts(W, mass, P, block);
     put(G, m, m + kw, block);
   }
   Eigen::LLT<MatrixXd> llt(G);
@@ -155,20 +163,23 @@ applyRitzUpdate(MatrixXd& X, const MatrixXd& W, MatrixXd& P, const MatrixXd& C, 
     Cwa.col(a) = Cw.col(active[static_cast<std::size_t>(a)]);
     Cpa.col(a) = Cp.col(active[static_cast<std::size_t>(a)]);
   }
+  // P_new has ka columns; it is written into P's storage where P has at least as many.
   const bool in_place = ka <= kp;
   MatrixXd grown;
   if (!in_place)
     grown.resize(X.rows(), ka);
-  const Index rows = X.rows(), chunks = (rows + kChunkRows - 1) / kChunkRows;
-#pragma omp parallel for schedule(static)
-  for (Index c = 0; c < chunks; ++c) {
-    const Index begin = c * kChunkRows, size = std::min(kChunkRows, rows - begin);
-    MatrixXd x = X.middleRows(begin, size) * Cx;
-    x.noalias() += W.middleRows(begin, size) * Cw;
-    MatrixXd p = W.middleRows(begin, size) * Cwa;
+  MatrixXd x, p;
+  const Index rows = X.rows();
+  for (Index begin = 0; begin < rows; begin += kBlasChunkRows) {
+    const Index size = std::min(kBlasChunkRows, rows - begin);
+    x.setZero(size, m);
+    p.setZero(size, ka);
+    gemm(false, false, size, m, m, 1.0, X.data() + begin, rows, Cx.data(), m, 0.0, x.data(), size);
+    gemm(false, false, size, m, kw, 1.0, W.data() + begin, rows, Cw.data(), kw, 1.0, x.data(), size);
+    gemm(false, false, size, ka, kw, 1.0, W.data() + begin, rows, Cwa.data(), kw, 0.0, p.data(), size);
     if (kp > 0) {
-      x.noalias() += P.middleRows(begin, size) * Cp;
-      p.noalias() += P.middleRows(begin, size) * Cpa;
+      gemm(false, false, size, m, kp, 1.0, P.data() + begin, rows, Cp.data(), kp, 1.0, x.data(), size);
+      gemm(false, false, size, ka, kp, 1.0, P.data() + begin, rows, Cpa.data(), kp, 1.0, p.data(), size);
     }
     X.middleRows(begin, size) = x;
     if (in_place)
@@ -212,7 +223,7 @@ lobpcgSmallest(const BlockOperator& stiffness, const BlockOperator& precondition
   VectorXd values;
   {
     MatrixXd H;
-    innerProducts(X, AX, H);
+    blasInnerProducts(X, AX, H);
     H = 0.5 * (H + H.transpose()).eval();
     Eigen::SelfAdjointEigenSolver<MatrixXd> eig(H);
     if (eig.info() != Eigen::Success) {
@@ -220,16 +231,16 @@ lobpcgSmallest(const BlockOperator& stiffness, const BlockOperator& precondition
       return false;
     }
     values = eig.eigenvalues();
-    const MatrixXd none(N, 0), no_coefficients(0, m);
-    updateRowsInPlace(X, eig.eigenvectors(), none, no_coefficients);
-    updateRowsInPlace(AX, eig.eigenvectors(), none, no_coefficients);
+    transformInPlace(X, eig.eigenvectors());
+    transformInPlace(AX, eig.eigenvectors());
   }
 
   const VectorXd inverse_mass = mass.cwiseInverse();
   MatrixXd P(N, 0), AP(N, 0);
-  // Kept across iterations: while the active set keeps its size they are not reallocated (fresh
-  // N x k blocks cost a page fault per 4 KB, a large share of the time at a million points).
-  MatrixXd Ra, W, AW;
+  // Two N x k blocks kept across iterations (fresh blocks cost a page fault per 4 KB, a large share
+  // of the time at a million points): W, and AW, whose storage first holds the residuals that W is
+  // preconditioned from (AW is dead from the Ritz update to the next product with S).
+  MatrixXd W, AW;
   std::vector<Index> active;
   for (int iteration = 0;; ++iteration) {
     // Residuals of the wanted columns, in the M^-1 norm (the dual norm of M-orthonormal vectors),
@@ -265,18 +276,19 @@ lobpcgSmallest(const BlockOperator& stiffness, const BlockOperator& precondition
     // (one pass: the Rayleigh-Ritz below uses the computed Gram matrix, so a remainder is harmless)
     // and M-orthonormalised.
     {
-      Ra.resize(N, static_cast<Index>(active.size()));
+      MatrixXd& residuals = AW;
+      residuals.resize(N, static_cast<Index>(active.size()));
 #pragma omp parallel for schedule(static)
-      for (Index a = 0; a < Ra.cols(); ++a) {
+      for (Index a = 0; a < residuals.cols(); ++a) {
         const Index j = active[static_cast<std::size_t>(a)];
-        Ra.col(a) = AX.col(j) - values(j) * mass.cwiseProduct(X.col(j));
+        residuals.col(a) = AX.col(j) - values(j) * mass.cwiseProduct(X.col(j));
       }
-      preconditioner(Ra, W);
-      result.preconditioned_columns += static_cast<int>(Ra.cols());
+      preconditioner(residuals, W);
+      result.preconditioned_columns += static_cast<int>(residuals.cols());
     }
     MatrixXd coefficients;
-    weightedInnerProducts(X, mass, W, coefficients);
-    combineColumns(X, coefficients, -1.0, 1.0, W);
+    blasWeightedInnerProducts(X, mass, W, coefficients);
+    blasCombineColumns(X, coefficients, -1.0, 1.0, W);
     orthonormalizeWithImage(W, nullptr, mass);
     if (W.cols() == 0) {
       error = "LOBPCG: no new search directions (the preconditioner maps the residuals into the current basis)";
@@ -319,8 +331,8 @@ lobpcgSmallest(const BlockOperator& stiffness, const BlockOperator& precondition
   X.conservativeResize(Eigen::NoChange, nev);
   AX.conservativeResize(Eigen::NoChange, nev);
   MatrixXd G, H;
-  weightedInnerProducts(X, mass, X, G);
-  innerProducts(X, AX, H);
+  blasWeightedInnerProducts(X, mass, X, G);
+  blasInnerProducts(X, AX, H);
   Eigen::GeneralizedSelfAdjointEigenSolver<MatrixXd> eig(0.5 * (H + H.transpose()), 0.5 * (G + G.transpose()));
   if (eig.info() != Eigen::Success) {
     error = "LOBPCG: final Rayleigh-Ritz failed";
@@ -328,7 +340,7 @@ lobpcgSmallest(const BlockOperator& stiffness, const BlockOperator& precondition
   }
   result.values = eig.eigenvalues();
   result.vectors.resize(N, nev);
-  combineColumns(X, eig.eigenvectors(), 1.0, 0.0, result.vectors);
+  blasCombineColumns(X, eig.eigenvectors(), 1.0, 0.0, result.vectors);
   return true;
 }
 

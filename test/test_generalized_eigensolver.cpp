@@ -467,3 +467,37 @@ TEST(GeneralizedEigensolver, PreconditionedLobpcgNonConvergenceIsAnError)
   EXPECT_NE(error.find("LOBPCG"), std::string::npos) << error;
   EXPECT_NE(error.find("did not converge"), std::string::npos) << error;
 }
+
+// The default method runs the direct block Lanczos while its estimate fits the memory limit, and
+// the preconditioned LOBPCG (a sparsified factor) where it does not: the same eigenpairs either
+// way, and a refusal only when neither fits.
+TEST(GeneralizedEigensolver, AutomaticMethodSwitchesToLobpcgWhenTheDirectSolveDoesNotFit)
+{
+  Eigen::SparseMatrix<double> S;
+  Eigen::VectorXd mass;
+  torusHeatKernelPencil(64, S, mass, true);
+  const int n = 30;
+  EigenSolverOptions automatic = sparseOptions(EigenMethod::kAutomatic);
+  EigenSolverOptions direct = sparseOptions(EigenMethod::kBlockLanczos);
+  EigenSolverOptions lobpcg = sparseOptions(EigenMethod::kPreconditionedLobpcg);
+  const std::size_t direct_bytes = estimateEigenSolverBytes(S.rows(), S.nonZeros(), n, direct);
+  const std::size_t lobpcg_bytes = estimateEigenSolverBytes(S.rows(), S.nonZeros(), n, lobpcg);
+  ASSERT_LT(2 * lobpcg_bytes, direct_bytes);
+  EigenSolverResult fits, switched, reference, refused;
+  std::string error;
+  automatic.memory_limit_bytes = direct_bytes;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, automatic, fits, error)) << error;
+  EXPECT_EQ(fits.lobpcg_iterations, 0); // the direct solve
+  EXPECT_EQ(estimateEigenSolverBytes(S.rows(), S.nonZeros(), n, automatic), direct_bytes);
+  automatic.memory_limit_bytes = (direct_bytes + lobpcg_bytes) / 2;
+  EXPECT_EQ(estimateEigenSolverBytes(S.rows(), S.nonZeros(), n, automatic), lobpcg_bytes);
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, automatic, switched, error)) << error;
+  lobpcg.memory_limit_bytes = automatic.memory_limit_bytes;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, lobpcg, reference, error)) << error;
+  EXPECT_GT(switched.lobpcg_iterations, 0);
+  EXPECT_TRUE(switched.eigenvalues == reference.eigenvalues);
+  EXPECT_LE((switched.eigenvalues - fits.eigenvalues).cwiseAbs().maxCoeff(), 1e-9 * fits.eigenvalues(n - 1));
+  automatic.memory_limit_bytes = lobpcg_bytes / 2;
+  EXPECT_FALSE(solveSmallestEigenpairs(S, mass, n, automatic, refused, error));
+  EXPECT_NE(error.find("needs about"), std::string::npos) << error;
+}

@@ -34,6 +34,12 @@ enum class EigenMethod {
   /// Needs a weighted-graph Laplacian (off-diagonal entries <= 0) and n <= band_size; otherwise,
   /// or where sparsifying keeps more than half of S, the block Lanczos runs instead.
   kPreconditionedLobpcg,
+  /// Default: kBlockLanczos, unless its memory estimate (estimateEigenSolverBytes) is over
+  /// memory_limit_bytes; then kPreconditionedLobpcg, whose factor is that of a sparsified S
+  /// (about 1/6 of the fill-in: 11.1 instead of 22.5 GB for 100 bases on a million points, and
+  /// faster there too, docs/BENCHMARKS.md). Below that size the direct solve is as fast or faster
+  /// and needs fewer steps, so it stays the first choice.
+  kAutomatic,
 };
 
 /** \brief Default of EigenSolverOptions::memory_limit_bytes: 3/4 of the memory this process can
@@ -49,7 +55,7 @@ defaultMemoryLimitBytes();
 struct EigenSolverOptions
 {
   Factorization factorization = Factorization::kCholmodSupernodal;
-  EigenMethod method = EigenMethod::kBlockLanczos;
+  EigenMethod method = EigenMethod::kAutomatic;
   /// Right-hand sides per solve of the block Lanczos; 0 = automatic, clamp(nev / 12, 4, 16) with
   /// nev the pairs of a band (band size + 6): 8 for 100 bases. Larger blocks make each column's
   /// solve cheaper but need more columns to converge; measured best at 8-16 (docs/BENCHMARKS.md).
@@ -132,6 +138,9 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
  *  That factor term is a first screen (fill-in grows like N log N, so it underestimates from about
  *  60,000 rows): solveSmallestEigenpairs() checks again after CHOLMOD's symbolic analysis, with the
  *  factor's exact entry count at 9 bytes each, before the numeric factorisation allocates it.
+ *  kPreconditionedLobpcg (n <= band_size): its two phases' blocks (src/generalized_eigensolver.cpp,
+ *  preconditionedPathBytes) plus the factor term for a fifth of S's nonzeros (checked exactly after
+ *  the analysis as well). kAutomatic: the estimate of the method it picks.
  *  Measured peak RSS increments stay below it (docs/RELIABILITY.md). */
 std::size_t
 estimateEigenSolverBytes(Eigen::Index rows, Eigen::Index nonzeros, int n, const EigenSolverOptions& options);
