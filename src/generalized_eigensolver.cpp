@@ -134,6 +134,11 @@ public:
   virtual std::size_t nonzeros() const = 0;
 };
 
+/// Right-hand sides per CHOLMOD solve call (CholmodFactor::solve). The block Lanczos solves 8-16
+/// at a time (one call); the LOBPCG's 100 go in two calls, measured 5 % slower at 250,000 points
+/// (in the noise of that machine) for half the workspace.
+constexpr Eigen::Index kSolveSlabColumns = 50;
+
 /// The numeric stage's name as reported: its size from the analysis, so that a long wait is
 /// explained (e.g. "eigen factorisation (1.2e+12 flops, 2.91 GB factor)").
 std::string
@@ -198,24 +203,32 @@ public:
   /// N x b blocks are hundreds of MB each, so every solve paid for page faults on fresh memory
   /// (measured: a quarter of the LOBPCG's time at 250,000 points went to the kernel) and held two
   /// more blocks at its peak. Same arithmetic, same bits.
+  ///
+  /// The right-hand sides go in slabs of at most kSolveSlabColumns columns, so that CHOLMOD's
+  /// workspace (an N x slab block beside the caller's blocks) stays half of a 100-column block:
+  /// 0.4 GB less at the LOBPCG's peak for a million points.
   void
   solve(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const override
   {
     x.resize(b.rows(), b.cols());
-    cholmod_dense rhs = denseView(const_cast<double*>(b.data()), b.rows(), b.cols());
-    cholmod_dense solution = denseView(x.data(), x.rows(), x.cols());
-    cholmod_dense* solution_handle = &solution;
-    const int ok = cholmod_l_solve2(CHOLMOD_A, solver_.factor(), &rhs, nullptr, &solution_handle, nullptr,
-                                    &workspace_y_, &workspace_e_, &solver_.cholmod());
-    if (solution_handle != &solution) {
-      // CHOLMOD replaced the view (it never should: the sizes match); take its block and free it.
-      if (ok && solution_handle)
-        x = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(solution_handle->x), b.rows(), b.cols());
-      if (solution_handle)
-        cholmod_l_free_dense(&solution_handle, &solver_.cholmod());
+    for (Eigen::Index first = 0; first < b.cols(); first += kSolveSlabColumns) {
+      const Eigen::Index width = std::min(kSolveSlabColumns, b.cols() - first);
+      cholmod_dense rhs = denseView(const_cast<double*>(b.col(first).data()), b.rows(), width);
+      cholmod_dense solution = denseView(x.col(first).data(), x.rows(), width);
+      cholmod_dense* solution_handle = &solution;
+      const int ok = cholmod_l_solve2(CHOLMOD_A, solver_.factor(), &rhs, nullptr, &solution_handle, nullptr,
+                                      &workspace_y_, &workspace_e_, &solver_.cholmod());
+      if (solution_handle != &solution) {
+        // CHOLMOD replaced the view (it never should: the sizes match); take its block and free it.
+        if (ok && solution_handle)
+          x.middleCols(first, width) =
+              Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(solution_handle->x), b.rows(), width);
+        if (solution_handle)
+          cholmod_l_free_dense(&solution_handle, &solver_.cholmod());
+      }
+      if (!ok) // out of memory for the workspace: the allocating path
+        x.middleCols(first, width) = solver_.solve(Eigen::MatrixXd(b.middleCols(first, width)));
     }
-    if (!ok)
-      x = solver_.solve(b); // out of memory for the workspace: the allocating path
   }
   std::size_t nonzeros() const override { return lnz_; }
   ~CholmodFactor() override

@@ -328,11 +328,14 @@ lobpcgSmallest(const BlockOperator& stiffness, const BlockOperator& precondition
   }
   // Final Rayleigh-Ritz of the wanted columns with their own Gram matrix: removes the slow drift
   // of X's M-orthonormality over the iterations (each update assumed it exact).
-  X.conservativeResize(Eigen::NoChange, nev);
-  AX.conservativeResize(Eigen::NoChange, nev);
+  // The iteration's blocks go first: this is where the result is allocated, and at a million
+  // points each block is 0.8 GB.
+  for (MatrixXd* block : {&P, &AP, &W, &AW})
+    block->resize(0, 0);
   MatrixXd G, H;
-  blasWeightedInnerProducts(X, mass, X, G);
-  blasInnerProducts(X, AX, H);
+  blasWeightedInnerProducts(X.leftCols(nev), mass, X.leftCols(nev), G);
+  blasInnerProducts(X.leftCols(nev), AX.leftCols(nev), H);
+  AX.resize(0, 0);
   Eigen::GeneralizedSelfAdjointEigenSolver<MatrixXd> eig(0.5 * (H + H.transpose()), 0.5 * (G + G.transpose()));
   if (eig.info() != Eigen::Success) {
     error = "LOBPCG: final Rayleigh-Ritz failed";
@@ -340,7 +343,7 @@ lobpcgSmallest(const BlockOperator& stiffness, const BlockOperator& precondition
   }
   result.values = eig.eigenvalues();
   result.vectors.resize(N, nev);
-  blasCombineColumns(X, eig.eigenvectors(), 1.0, 0.0, result.vectors);
+  blasCombineColumns(X.leftCols(nev), eig.eigenvectors(), 1.0, 0.0, result.vectors);
   return true;
 }
 
