@@ -31,6 +31,7 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_library(SUITESPARSE_CONFIG_LIBRARY suitesparseconfig REQUIRED)
+find_library(BLAS_LIBRARY blas REQUIRED) # dgemm of the LOBPCG (src/blas_block_products.h)
 find_library(PCL_PBMH_LZ4_LIBRARY lz4 REQUIRED)
 
 # Every sanitizer error is fatal (no recovery): a finding must stop the run and leave an artifact.
@@ -49,7 +50,7 @@ target_compile_definitions(pcl_pbmh_fuzzlib PUBLIC ${PCL_DEFINITIONS})
 target_compile_options(pcl_pbmh_fuzzlib PUBLIC ${PCL_PBMH_FUZZ_SANITIZERS} -fsanitize=fuzzer-no-link)
 target_link_libraries(pcl_pbmh_fuzzlib
   PUBLIC pcl_common pcl_io pcl_search pcl_kdtree pcl_features Eigen3::Eigen Spectra::Spectra OpenMP::OpenMP_CXX
-         ${PCL_PBMH_LZ4_LIBRARY} ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY})
+         ${PCL_PBMH_LZ4_LIBRARY} ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY} ${BLAS_LIBRARY})
 
 # The fuzz target (libFuzzer's main).
 add_executable(fuzz_pcd_harmonics fuzz_pcd_harmonics.cpp)

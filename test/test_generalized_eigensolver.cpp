@@ -501,3 +501,34 @@ TEST(GeneralizedEigensolver, AutomaticMethodSwitchesToLobpcgWhenTheDirectSolveDo
   EXPECT_FALSE(solveSmallestEigenpairs(S, mass, n, automatic, refused, error));
   EXPECT_NE(error.find("needs about"), std::string::npos) << error;
 }
+
+// Two disconnected components (two copies of a varied-mass torus, block diagonal): the LOBPCG path
+// finds both zero eigenvalues and then the same spectrum as the direct solve.
+TEST(GeneralizedEigensolver, PreconditionedLobpcgFindsEveryComponentsZeroEigenvalue)
+{
+  Eigen::SparseMatrix<double> one;
+  Eigen::VectorXd one_mass;
+  torusHeatKernelPencil(40, one, one_mass, true);
+  const Eigen::Index half = one.rows();
+  std::vector<Eigen::Triplet<double>> t;
+  for (Eigen::Index c = 0; c < one.outerSize(); ++c)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(one, c); it; ++it) {
+      t.emplace_back(it.row(), c, it.value());
+      t.emplace_back(it.row() + half, c + half, 0.9 * it.value()); // a second, different component
+    }
+  Eigen::SparseMatrix<double> S(2 * half, 2 * half);
+  S.setFromTriplets(t.begin(), t.end());
+  Eigen::VectorXd mass(2 * half);
+  mass << one_mass, one_mass;
+  EigenSolverResult direct, lobpcg;
+  std::string error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, 24, sparseOptions(EigenMethod::kBlockLanczos), direct, error)) << error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, 24, sparseOptions(EigenMethod::kPreconditionedLobpcg), lobpcg, error))
+      << error;
+  EXPECT_GT(lobpcg.lobpcg_iterations, 0);
+  const double top = direct.eigenvalues(23);
+  EXPECT_LE(std::abs(lobpcg.eigenvalues(0)), 1e-12 * top);
+  EXPECT_LE(std::abs(lobpcg.eigenvalues(1)), 1e-12 * top);
+  EXPECT_GT(lobpcg.eigenvalues(2), 1e-3 * top);
+  EXPECT_LE((lobpcg.eigenvalues - direct.eigenvalues).cwiseAbs().maxCoeff(), 1e-9 * top);
+}

@@ -80,7 +80,9 @@ struct EigenSolverOptions
   /// Optional progress callback (fraction in [0,1], stage name); may be null. Stages, in order:
   /// "eigen ordering" and "eigen factorisation (F flops, G GB factor)" (CHOLMOD; no hook inside,
   /// so each is reported as 0 at once, 0 again every 0.25 s while it runs, then 1) or
-  /// "eigen factorisation" (Eigen's), then "eigen iterations" (converged pairs over n), and from
+  /// "eigen factorisation" (Eigen's), then (kPreconditionedLobpcg only, whose two factorisation
+  /// stages are those of the sparsified operator) "eigen start vectors" (converged start pairs
+  /// over n + guards), then "eigen iterations" (converged pairs over n), and from
   /// computeManifoldHarmonics "eigenvalue estimates" (points of the 2t extrapolation done). Every
   /// call is made on the calling thread (the factorisation itself runs on a worker thread then).
   /// The dense path (small problems) reports no solver stage.
