@@ -76,24 +76,6 @@ weightedInnerProducts(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::V
     C += p;
 }
 
-/// X := X Cx + Z Cz in place (X: N x m, Cx: m x k, Z: N x z, Cz: z x k; X becomes N x k with
-/// k <= m), chunk of rows by chunk of rows, so no N x k temporary is needed.
-inline void
-updateRowsInPlace(Eigen::MatrixXd& X, const Eigen::MatrixXd& Cx, const Eigen::Ref<const Eigen::MatrixXd>& Z,
-                  const Eigen::MatrixXd& Cz)
-{
-  const Eigen::Index rows = X.rows(), k = Cx.cols(), chunks = (rows + kChunkRows - 1) / kChunkRows;
-#pragma omp parallel for schedule(static)
-  for (Eigen::Index c = 0; c < chunks; ++c) {
-    const Eigen::Index begin = c * kChunkRows, size = std::min(kChunkRows, rows - begin);
-    Eigen::MatrixXd updated = X.middleRows(begin, size) * Cx;
-    if (Z.cols() > 0)
-      updated.noalias() += Z.middleRows(begin, size) * Cz;
-    X.block(begin, 0, size, k) = updated;
-  }
-  X.conservativeResize(Eigen::NoChange, k);
-}
-
 /// W := W - V (V^T M W), twice (classical Gram-Schmidt with re-orthogonalisation, M = diag(mass));
 /// V must be M-orthonormal. Returns the accumulated coefficients V^T M W_in (rows of V).
 inline Eigen::MatrixXd

@@ -712,6 +712,19 @@ estimateEigenSolverBytes(Eigen::Index rows, Eigen::Index nonzeros, int n, const 
   return bytes >= most ? std::numeric_limits<std::size_t>::max() : static_cast<std::size_t>(bytes);
 }
 
+namespace {
+
+/// What every path does last: round-off below 0 clamped to 0, and the sign rule.
+void
+finishResult(EigenSolverResult& result)
+{
+  for (Eigen::Index i = 0; i < result.eigenvalues.size(); ++i)
+    result.eigenvalues(i) = std::max(0.0, result.eigenvalues(i));
+  normalizeEigenvectorSigns(result.vectors);
+}
+
+} // namespace
+
 bool
 solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eigen::VectorXd& mass, int n,
                         const EigenSolverOptions& options, EigenSolverResult& result, std::string& error)
@@ -779,9 +792,7 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
       if (outcome == PathOutcome::kFailed)
         return false;
       if (outcome == PathOutcome::kSolved) {
-        for (Eigen::Index i = 0; i < result.eigenvalues.size(); ++i)
-          result.eigenvalues(i) = std::max(0.0, result.eigenvalues(i));
-        normalizeEigenvectorSigns(result.vectors);
+        finishResult(result);
         return true;
       }
       // Not applicable: the direct path below, checked against its own estimate.
@@ -891,9 +902,7 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
       result.vectors.col(i) = locked.col(order[i]);
     }
   }
-  for (Eigen::Index i = 0; i < result.eigenvalues.size(); ++i)
-    result.eigenvalues(i) = std::max(0.0, result.eigenvalues(i));
-  normalizeEigenvectorSigns(result.vectors);
+  finishResult(result);
   return true;
 }
 
