@@ -5,6 +5,7 @@
 
 #include "block_lanczos.h"
 #include "chunked_products.h"
+#include "coarse_space.h"
 #include "laplacian_sparsification.h"
 #include "lobpcg.h"
 #include "sparse_block_product.h"
@@ -455,16 +456,29 @@ lobpcgGuardColumns(int n)
 {
   return std::max(8, n / 4);
 }
-/// Shift-invert tolerance of the start vectors (eigenvectors of the sparsified operator). Not
-/// looser: LOBPCG refines the subspace it starts from but cannot be relied on to add a direction
-/// the start lacks, and a Lanczos stopped early may not yet have found every copy of a multiple
-/// eigenvalue (at 1e-2 the start missed 4 of an 8-fold eigenvalue on a flat torus, and the result
-/// skipped it: test PreconditionedLobpcgMatchesTheDirectSolveOnAWideKernel). Costs ~10 % more
-/// start solves than 1e-2 at 25,000 points.
+/// Shift-invert tolerance of the start vectors (the coarse pencil's eigenvectors, or the
+/// sparsified operator's where there are too few aggregates). Not looser: LOBPCG refines the
+/// subspace it starts from but cannot be relied on to add a direction the start lacks, and a
+/// Lanczos stopped early may not yet have found every copy of a multiple eigenvalue (at 1e-2 the
+/// start missed 4 of an 8-fold eigenvalue on a flat torus, and the result skipped it: test
+/// PreconditionedLobpcgMatchesTheDirectSolveOnAWideKernel). Costs ~10 % more start solves than
+/// 1e-2 at 25,000 points.
 constexpr double kStartTolerance = 1e-6;
 /// Restarts allowed to the start vectors' block Lanczos (EigenSolverOptions::max_iterations is the
 /// LOBPCG's limit on this path).
 constexpr int kStartRestarts = 1000;
+/// The coarse start (coarse_space.h) is used when there are at least this many aggregates per
+/// column of the LOBPCG block: the m lowest eigenvectors of a pencil of dimension count resolve
+/// S's only where count >> m (each wanted eigenfunction needs several aggregates per
+/// wavelength). Below it (small clouds, or n near N / 100) the start is the sparsified operator's
+/// eigenvectors, as accurate but about 5x the cost.
+constexpr int kAggregatesPerStartColumn = 10;
+/// Inverse-iteration steps with the preconditioner applied to the interpolated coarse
+/// eigenvectors: they remove the jumps between aggregates. Measured at 100,000 Fibonacci points
+/// (start residual / LOBPCG iterations): 0 steps 3.9 / 12, 1 step 0.20 / 10, 2 steps 0.148 / 9,
+/// 3 steps 0.148 / 9 - two reach the floor set by the preconditioner's own eigenvectors (0.15), the
+/// rest is the LOBPCG's work.
+constexpr int kCoarseSmoothingSteps = 2;
 
 /// Peak bytes of the preconditioned path besides the factor: the start phase (block Lanczos on the
 /// sparsified operator, m = n + guards pairs) or the LOBPCG phase (X and S X: 2 m; the new
@@ -489,23 +503,68 @@ enum class PathOutcome {
   kNotApplicable, ///< S is not a weighted-graph Laplacian, n > band_size, or sparsifying saves too little
 };
 
+/// Start block of the LOBPCG from the coarse space (coarse_space.h): the m lowest eigenvectors of
+/// the aggregates' pencil (solveSmallestEigenpairs itself, default method, kStartTolerance),
+/// constant on each aggregate, then kCoarseSmoothingSteps steps X := T M X with the preconditioner's
+/// factor T. Counts the smoothing solves in result.operations and the coarse solve's Lanczos runs
+/// in result.lanczos_runs.
+bool
+coarseStartVectors(const SparseMatrix& S, const Eigen::VectorXd& mass, std::vector<int> aggregate, int count,
+                   const ShiftedFactor& factor, int m, const EigenSolverOptions& options, EigenSolverResult& result,
+                   Eigen::MatrixXd& start, std::string& error)
+{
+  detail::CoarseSpace coarse;
+  detail::projectOntoAggregates(S, mass, std::move(aggregate), count, coarse);
+  EigenSolverOptions coarse_options = options; // factorisation, memory limit, block size
+  coarse_options.method = EigenMethod::kAutomatic;
+  coarse_options.tolerance = kStartTolerance;
+  coarse_options.max_iterations = kStartRestarts;
+  coarse_options.progress = nullptr; // its stages would read as the fine solve's
+  EigenSolverResult coarse_result;
+  if (!solveSmallestEigenpairs(coarse.stiffness, coarse.mass, m, coarse_options, coarse_result, error)) {
+    error = "eigen start vectors (coarse pencil of " + std::to_string(count) + " aggregates): " + error;
+    return false;
+  }
+  result.lanczos_runs = coarse_result.lanczos_runs;
+  coarse.stiffness = SparseMatrix();
+  start.resize(S.rows(), m);
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index i = 0; i < S.rows(); ++i)
+    start.row(i) = coarse_result.vectors.row(coarse.aggregate[static_cast<std::size_t>(i)]);
+  Eigen::MatrixXd right_hand_side;
+  for (int step = 0; step < kCoarseSmoothingSteps; ++step) {
+    right_hand_side = mass.asDiagonal() * start;
+    factor.solve(right_hand_side, start);
+    result.operations += m;
+  }
+  return true;
+}
+
 /// The kPreconditionedLobpcg path (see EigenMethod): sparsify, factorise the sparsified S - sigma M,
 /// start vectors from its shift-invert (block Lanczos, loose tolerance), then LOBPCG on S.
 PathOutcome
 solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, int n, double sigma,
-                          const EigenSolverOptions& options, EigenSolverResult& result, std::string& error)
+                          const EigenSolverOptions& options, bool only_with_coarse_start, EigenSolverResult& result,
+                          std::string& error)
 {
   const Eigen::Index N = S.rows();
   const int m = n + lobpcgGuardColumns(n);
   if (n > options.band_size || 3 * static_cast<Eigen::Index>(m) > N)
     return PathOutcome::kNotApplicable;
   auto start = Clock::now();
-  SparseMatrix lower;
+  detail::StrongEdges strong;
   std::string why;
-  if (!detail::sparsifyLaplacian(S, mass, options.preconditioner_ratio, lower, why))
+  if (!strong.build(S, mass, options.preconditioner_ratio, why))
     return PathOutcome::kNotApplicable;
+  SparseMatrix lower;
+  detail::sparsifyLaplacian(S, strong, lower);
   const double kept = 2.0 * static_cast<double>(lower.nonZeros()) - static_cast<double>(N);
   if (kept > kMostKeptShare * static_cast<double>(S.nonZeros()))
+    return PathOutcome::kNotApplicable;
+  std::vector<int> aggregate;
+  const int aggregates = detail::aggregateStrongNeighbourhoods(S, strong, aggregate);
+  const bool coarse_start = aggregates >= kAggregatesPerStartColumn * m;
+  if (only_with_coarse_start && !coarse_start)
     return PathOutcome::kNotApplicable;
   FactorMatrix K = lower;
   lower = SparseMatrix();
@@ -520,18 +579,32 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
   result.factorization_seconds = secondsSince(start);
 
   start = Clock::now();
-  EigenSolverOptions start_options = options;
-  start_options.tolerance = kStartTolerance;
-  start_options.max_iterations = kStartRestarts; // options.max_iterations limits the LOBPCG
-  const int block_size = options.block_size > 0 ? options.block_size : automaticBlockSize(m);
-  const int ncv = static_cast<int>(std::min<Eigen::Index>(std::max(2 * m + 20, m + 4 * block_size), N));
-  Eigen::VectorXd start_values;
+  if (options.progress)
+    options.progress(0.0, "eigen start vectors", options.progress_user);
   Eigen::MatrixXd start_vectors;
-  const Eigen::MatrixXd none(N, 0);
-  result.lanczos_runs = 1;
-  if (!solveBandBlockLanczos(*factor, mass, none, sigma, m, ncv, block_size, start_options, 0, m, result.operations,
-                             start_values, start_vectors, error, "eigen start vectors"))
-    return PathOutcome::kFailed;
+  if (coarse_start) {
+    if (!coarseStartVectors(S, mass, std::move(aggregate), aggregates, *factor, m, options, result, start_vectors,
+                            error))
+      return PathOutcome::kFailed;
+    result.start_aggregates = aggregates;
+  }
+  else {
+    // Too few aggregates for the coarse pencil to resolve m eigenvectors: the sparsified
+    // operator's own eigenvectors.
+    EigenSolverOptions start_options = options;
+    start_options.tolerance = kStartTolerance;
+    start_options.max_iterations = kStartRestarts; // options.max_iterations limits the LOBPCG
+    const int block_size = options.block_size > 0 ? options.block_size : automaticBlockSize(m);
+    const int ncv = static_cast<int>(std::min<Eigen::Index>(std::max(2 * m + 20, m + 4 * block_size), N));
+    Eigen::VectorXd start_values;
+    const Eigen::MatrixXd none(N, 0);
+    result.lanczos_runs = 1;
+    if (!solveBandBlockLanczos(*factor, mass, none, sigma, m, ncv, block_size, start_options, 0, m,
+                               result.operations, start_values, start_vectors, error, "eigen start vectors"))
+      return PathOutcome::kFailed;
+  }
+  if (options.progress)
+    options.progress(1.0, "eigen start vectors", options.progress_user);
 
   detail::LobpcgOptions lobpcg;
   lobpcg.nev = n;
@@ -650,8 +723,33 @@ defaultMemoryLimitBytes()
 
 namespace {
 
-/// The method EigenMethod::kAutomatic runs: the direct block Lanczos if its estimate fits the
-/// memory limit, else the preconditioned LOBPCG.
+/// Whether solveSmallestEigenpairs() takes a sparse (shift-invert or LOBPCG) path: more rows than
+/// options.dense_limit and room for 2 n + 20 Krylov vectors.
+bool
+sparseSolveApplies(Eigen::Index N, int n, const EigenSolverOptions& options)
+{
+  return N > options.dense_limit && 2 * static_cast<Eigen::Index>(n) + 20 <= N;
+}
+
+/// The shift of every sparse path: a small negative fraction of the smallest non-zero
+/// eigenvalue's typical size (tr(S) / tr(M) is the mean eigenvalue; divided by N it is the scale
+/// of the lowest ones). False with `error` where S has no positive diagonal.
+bool
+negativeShift(const Eigen::SparseMatrix<double>& stiffness, const Eigen::VectorXd& mass, double& sigma,
+              std::string& error)
+{
+  const double mean_eigenvalue = stiffness.diagonal().sum() / mass.sum();
+  sigma = -0.01 * mean_eigenvalue / static_cast<double>(stiffness.rows());
+  if (!(sigma < 0.0) || !std::isfinite(sigma)) {
+    error = "operator has no positive diagonal (all points isolated?)";
+    return false;
+  }
+  return true;
+}
+
+/// The method EigenMethod::kAutomatic runs by memory: the direct block Lanczos if its estimate
+/// fits the memory limit, else the preconditioned LOBPCG. (Where the direct solve fits,
+/// solveSmallestEigenpairs() still runs the LOBPCG first if it gets a coarse start.)
 EigenMethod
 automaticMethod(Eigen::Index rows, Eigen::Index nonzeros, int n, const EigenSolverOptions& options)
 {
@@ -671,7 +769,13 @@ estimateEigenSolverBytes(Eigen::Index rows, Eigen::Index nonzeros, int n, const 
   if (options.method == EigenMethod::kAutomatic) {
     EigenSolverOptions chosen = options;
     chosen.method = automaticMethod(rows, nonzeros, n, options);
-    return estimateEigenSolverBytes(rows, nonzeros, n, chosen);
+    const std::size_t bytes = estimateEigenSolverBytes(rows, nonzeros, n, chosen);
+    if (chosen.method == EigenMethod::kPreconditionedLobpcg)
+      return bytes;
+    // The direct solve fits; the LOBPCG may still run first (if it fits too).
+    chosen.method = EigenMethod::kPreconditionedLobpcg;
+    const std::size_t lobpcg = estimateEigenSolverBytes(rows, nonzeros, n, chosen);
+    return options.memory_limit_bytes == 0 || lobpcg <= options.memory_limit_bytes ? std::max(bytes, lobpcg) : bytes;
   }
   const double N = static_cast<double>(rows);
   const double bases = static_cast<double>(std::max(n, 0));
@@ -758,6 +862,26 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
   if (options.method == EigenMethod::kAutomatic) {
     EigenSolverOptions chosen = options;
     chosen.method = automaticMethod(N, stiffness.nonZeros(), n, options);
+    EigenSolverOptions lobpcg = options;
+    lobpcg.method = EigenMethod::kPreconditionedLobpcg;
+    const std::size_t lobpcg_estimate = estimateEigenSolverBytes(N, stiffness.nonZeros(), n, lobpcg);
+    if (chosen.method == EigenMethod::kBlockLanczos && sparseSolveApplies(N, n, options) &&
+        (options.memory_limit_bytes == 0 || lobpcg_estimate <= options.memory_limit_bytes)) {
+      // The direct solve fits, but where the LOBPCG gets a coarse start it is faster (1.6x at
+      // 50,000 Fibonacci points, docs/BENCHMARKS.md) with a fraction of the memory: that first.
+      double sigma = 0.0;
+      if (!negativeShift(stiffness, mass, sigma, error))
+        return false;
+      // A failure there (no convergence, the sparsified factor over the limit after its analysis)
+      // leaves the direct solve, which fits, as the answer.
+      const PathOutcome outcome = solvePreconditionedLobpcg(stiffness, mass, n, sigma, lobpcg, true, result, error);
+      if (outcome == PathOutcome::kSolved) {
+        result.shift = sigma;
+        finishResult(result);
+        return true;
+      }
+      result = EigenSolverResult();
+    }
     return solveSmallestEigenpairs(stiffness, mass, n, chosen, result, error);
   }
   const std::size_t estimate = estimateEigenSolverBytes(N, stiffness.nonZeros(), n, options);
@@ -766,7 +890,7 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
     return false;
   }
 
-  if (N <= options.dense_limit || 2 * static_cast<Eigen::Index>(n) + 20 > N) {
+  if (!sparseSolveApplies(N, n, options)) {
     const auto start = Clock::now();
     if (N > 20000) {
       error = "too many bases requested for a sparse solve of this size (n must be < N/2 - 10)";
@@ -777,18 +901,13 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
     result.iteration_seconds = secondsSince(start);
   }
   else {
-    // Shift: a small negative fraction of the smallest non-zero eigenvalue's typical size.
-    // tr(S)/tr(M) is the mean eigenvalue; dividing by N gives the scale of the lowest ones.
-    const double mean_eigenvalue = stiffness.diagonal().sum() / mass.sum();
-    const double sigma = -0.01 * mean_eigenvalue / static_cast<double>(N);
-    if (!(sigma < 0.0) || !std::isfinite(sigma)) {
-      error = "operator has no positive diagonal (all points isolated?)";
+    double sigma = 0.0;
+    if (!negativeShift(stiffness, mass, sigma, error))
       return false;
-    }
     result.shift = sigma;
 
     if (options.method == EigenMethod::kPreconditionedLobpcg) {
-      const PathOutcome outcome = solvePreconditionedLobpcg(stiffness, mass, n, sigma, options, result, error);
+      const PathOutcome outcome = solvePreconditionedLobpcg(stiffness, mass, n, sigma, options, false, result, error);
       if (outcome == PathOutcome::kFailed)
         return false;
       if (outcome == PathOutcome::kSolved) {

@@ -10,14 +10,16 @@ namespace pcl_pbmh {
 namespace detail {
 
 bool
-sparsifyLaplacian(const Eigen::SparseMatrix<double>& stiffness, const Eigen::VectorXd& mass, double ratio,
-                  Eigen::SparseMatrix<double>& lower, std::string& why)
+StrongEdges::build(const Eigen::SparseMatrix<double>& stiffness, const Eigen::VectorXd& mass, double ratio,
+                   std::string& why)
 {
   using Index = Eigen::Index;
   using Iterator = Eigen::SparseMatrix<double>::InnerIterator;
   const Index N = stiffness.cols();
+  mass_ = &mass;
+  ratio_ = ratio;
   // Strongest edge per column (= row: S is symmetric).
-  std::vector<double> strongest(static_cast<std::size_t>(N), 0.0);
+  strongest_.assign(static_cast<std::size_t>(N), 0.0);
   bool positive = false;
 #pragma omp parallel for schedule(static) reduction(|| : positive)
   for (Index c = 0; c < N; ++c) {
@@ -28,16 +30,22 @@ sparsifyLaplacian(const Eigen::SparseMatrix<double>& stiffness, const Eigen::Vec
           positive = true;
         best = std::max(best, -it.value() / (mass(it.row()) * mass(c)));
       }
-    strongest[static_cast<std::size_t>(c)] = best;
+    strongest_[static_cast<std::size_t>(c)] = best;
   }
   if (positive) {
     why = "the operator has positive off-diagonal entries (not a weighted-graph Laplacian)";
     return false;
   }
-  auto kept = [&](Index r, Index c, double value) {
-    const double s = -value / (mass(r) * mass(c));
-    return s >= ratio * std::min(strongest[static_cast<std::size_t>(r)], strongest[static_cast<std::size_t>(c)]);
-  };
+  return true;
+}
+
+void
+sparsifyLaplacian(const Eigen::SparseMatrix<double>& stiffness, const StrongEdges& kept,
+                  Eigen::SparseMatrix<double>& lower)
+{
+  using Index = Eigen::Index;
+  using Iterator = Eigen::SparseMatrix<double>::InnerIterator;
+  const Index N = stiffness.cols();
   // Count, then fill: each column's entries of the lower triangle, diagonal first; the diagonal is
   // S_cc plus the dropped entries of the whole column (so the dropped edges leave S_n 1 = S 1).
   std::vector<Index> counts(static_cast<std::size_t>(N) + 1, 0);
@@ -76,7 +84,6 @@ sparsifyLaplacian(const Eigen::SparseMatrix<double>& stiffness, const Eigen::Vec
     inner[diagonal] = static_cast<int>(c);
     values[diagonal] = d;
   }
-  return true;
 }
 
 } // namespace detail

@@ -18,23 +18,50 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 
+#include <algorithm>
 #include <string>
+#include <vector>
 
 namespace pcl_pbmh {
 namespace detail {
 
-/** \brief Lower triangle (diagonal included) of the sparsified Laplacian S_n (see above).
+/** \brief The strong edges of a weighted-graph Laplacian S with mass M: (r, c), r != c, with
+ *  s_rc >= ratio * min(s_max(r), s_max(c)), s_rc = -S_rc / (m_r m_c) the kernel strength and
+ *  s_max(i) the strongest edge of row i. Symmetric (an edge is strong if either end would keep
+ *  it). Shared by the sparsified preconditioner and the aggregation of the coarse start
+ *  (coarse_space.h), so both see the same near neighbourhood. */
+class StrongEdges
+{
+public:
+  /** \brief Strongest edge per row of S (N x N, symmetric, full storage; mass: N entries > 0).
+   *  \return false (and `why`) when S has a positive off-diagonal entry (not a graph Laplacian) */
+  bool
+  build(const Eigen::SparseMatrix<double>& stiffness, const Eigen::VectorXd& mass, double ratio, std::string& why);
+
+  /// Whether the off-diagonal entry S_rc = value is a strong edge.
+  bool
+  operator()(Eigen::Index r, Eigen::Index c, double value) const
+  {
+    const double s = -value / ((*mass_)(r) * (*mass_)(c));
+    return s >= ratio_ * std::min(strongest_[static_cast<std::size_t>(r)], strongest_[static_cast<std::size_t>(c)]);
+  }
+
+private:
+  const Eigen::VectorXd* mass_ = nullptr;
+  std::vector<double> strongest_;
+  double ratio_ = 1.0;
+};
+
+/** \brief Lower triangle (diagonal included) of the sparsified Laplacian S_n (see above): S's
+ *  strong edges, and a diagonal that keeps S_n 1 = S 1.
  *
  * \param[in] stiffness S, N x N, symmetric, full storage
- * \param[in] mass diagonal of M, N entries > 0
- * \param[in] ratio kept strength relative to the row's strongest edge, in (0, 1]
+ * \param[in] strong S's strong edges (built from the same S)
  * \param[out] lower lower triangle of S_n
- * \param[out] why reason when S is not a weighted-graph Laplacian (a positive off-diagonal entry)
- * \return false (and `why`) when S has a positive off-diagonal entry
  */
-bool
-sparsifyLaplacian(const Eigen::SparseMatrix<double>& stiffness, const Eigen::VectorXd& mass, double ratio,
-                  Eigen::SparseMatrix<double>& lower, std::string& why);
+void
+sparsifyLaplacian(const Eigen::SparseMatrix<double>& stiffness, const StrongEdges& strong,
+                  Eigen::SparseMatrix<double>& lower);
 
 } // namespace detail
 } // namespace pcl_pbmh

@@ -151,41 +151,35 @@ projectedEigenvectors(const MatrixXd& X, const VectorXd& values, const MatrixXd&
 }
 
 /// With C = [Cx; Cw; Cp] the Ritz coefficients on [X, W, P] and `active` the columns that get a
-/// next step: X := X Cx + W Cw + P Cp and P := W Cw_a + P Cp_a (the active columns' update
-/// directions), chunk of rows by chunk of rows, P in place where its columns suffice.
+/// next step: the update directions D = W Cw + P Cp (all m columns), X := X Cx + D and P := the
+/// active columns of D, chunk of rows by chunk of rows, P in place where its columns suffice.
+/// (Forming D once for all columns costs m (kw + kp) + m^2 multiply-adds per row instead of
+/// (m + ka)(kw + kp) + m^2 for separate X and P products.)
 void
 applyRitzUpdate(MatrixXd& X, const MatrixXd& W, MatrixXd& P, const MatrixXd& C, const std::vector<Index>& active)
 {
   const Index m = X.cols(), kw = W.cols(), kp = P.cols(), ka = static_cast<Index>(active.size());
   const MatrixXd Cx = C.topRows(m), Cw = C.middleRows(m, kw), Cp = C.bottomRows(kp);
-  MatrixXd Cwa(kw, ka), Cpa(kp, ka);
-  for (Index a = 0; a < ka; ++a) {
-    Cwa.col(a) = Cw.col(active[static_cast<std::size_t>(a)]);
-    Cpa.col(a) = Cp.col(active[static_cast<std::size_t>(a)]);
-  }
   // P_new has ka columns; it is written into P's storage where P has at least as many.
   const bool in_place = ka <= kp;
   MatrixXd grown;
   if (!in_place)
     grown.resize(X.rows(), ka);
-  MatrixXd x, p;
+  MatrixXd x, d;
   const Index rows = X.rows();
   for (Index begin = 0; begin < rows; begin += kBlasChunkRows) {
     const Index size = std::min(kBlasChunkRows, rows - begin);
-    x.setZero(size, m);
-    p.setZero(size, ka);
-    gemm(false, false, size, m, m, 1.0, X.data() + begin, rows, Cx.data(), m, 0.0, x.data(), size);
-    gemm(false, false, size, m, kw, 1.0, W.data() + begin, rows, Cw.data(), kw, 1.0, x.data(), size);
-    gemm(false, false, size, ka, kw, 1.0, W.data() + begin, rows, Cwa.data(), kw, 0.0, p.data(), size);
-    if (kp > 0) {
-      gemm(false, false, size, m, kp, 1.0, P.data() + begin, rows, Cp.data(), kp, 1.0, x.data(), size);
-      gemm(false, false, size, ka, kp, 1.0, P.data() + begin, rows, Cpa.data(), kp, 1.0, p.data(), size);
-    }
+    x.resize(size, m);
+    d.resize(size, m);
+    gemm(false, false, size, m, kw, 1.0, W.data() + begin, rows, Cw.data(), kw, 0.0, d.data(), size);
+    if (kp > 0)
+      gemm(false, false, size, m, kp, 1.0, P.data() + begin, rows, Cp.data(), kp, 1.0, d.data(), size);
+    x = d;
+    gemm(false, false, size, m, m, 1.0, X.data() + begin, rows, Cx.data(), m, 1.0, x.data(), size);
     X.middleRows(begin, size) = x;
-    if (in_place)
-      P.block(begin, 0, size, ka) = p;
-    else
-      grown.middleRows(begin, size) = p;
+    auto target = in_place ? P.block(begin, 0, size, ka) : grown.middleRows(begin, size);
+    for (Index a = 0; a < ka; ++a)
+      target.col(a) = d.col(active[static_cast<std::size_t>(a)]);
   }
   if (in_place)
     P.conservativeResize(Eigen::NoChange, ka);
@@ -249,8 +243,14 @@ lobpcgSmallest(const BlockOperator& stiffness, const BlockOperator& precondition
     std::vector<double> norms(static_cast<std::size_t>(nev));
 #pragma omp parallel for schedule(static)
     for (Index j = 0; j < nev; ++j) {
-      const VectorXd r = AX.col(j) - values(j) * mass.cwiseProduct(X.col(j));
-      norms[static_cast<std::size_t>(j)] = std::sqrt(r.cwiseAbs2().dot(inverse_mass)) / lambda_scale;
+      const double* ax = AX.col(j).data();
+      const double* x = X.col(j).data();
+      double sum = 0.0;
+      for (Index i = 0; i < N; ++i) {
+        const double r = ax[i] - values(j) * mass(i) * x[i];
+        sum += r * r * inverse_mass(i);
+      }
+      norms[static_cast<std::size_t>(j)] = std::sqrt(sum) / lambda_scale;
     }
     active.clear();
     double worst = 0.0;

@@ -13,6 +13,8 @@ foreach(test_source ${PCL_PBMH_TEST_SOURCES})
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
     PROPERTIES ENVIRONMENT "PCL_PBMH_TOOL_DIR=${CMAKE_BINARY_DIR};PCL_PBMH_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endforeach()
+# Tests of internal building blocks (src/*.h, not installed).
+target_include_directories(test_coarse_space PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 # ---- package checks (ctest scripts, not GoogleTest) ----
 # package.xml: well-formed REP 149 format 3 and the same version as project(VERSION).

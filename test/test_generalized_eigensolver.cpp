@@ -370,6 +370,24 @@ largestDistanceFromSpan(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, cons
   return worst;
 }
 
+
+/// The LOBPCG's pairs against the direct solve's on a pencil whose n-th eigenvalue ends a
+/// multiplet: eigenvalues to 1e-9 of the top one, a zero first eigenvalue, M-orthonormal vectors,
+/// residuals within the LOBPCG's tolerance and the same invariant subspace.
+void
+expectSameEigenpairs(const Eigen::SparseMatrix<double>& S, const Eigen::VectorXd& mass, const EigenSolverResult& direct,
+                     const EigenSolverResult& lobpcg, double lobpcg_tolerance)
+{
+  const Eigen::Index n = direct.eigenvalues.size();
+  ASSERT_EQ(lobpcg.eigenvalues.size(), n);
+  const double top = direct.eigenvalues(n - 1);
+  EXPECT_LE((lobpcg.eigenvalues - direct.eigenvalues).cwiseAbs().maxCoeff(), 1e-9 * top);
+  EXPECT_LE(std::abs(lobpcg.eigenvalues(0)), 1e-12 * top);
+  const Eigen::MatrixXd G = lobpcg.vectors.transpose() * mass.asDiagonal() * lobpcg.vectors;
+  EXPECT_LE((G - Eigen::MatrixXd::Identity(n, n)).cwiseAbs().maxCoeff(), 1e-10);
+  EXPECT_LE(maxResidual(S, mass, lobpcg), lobpcg_tolerance * lobpcg.eigenvalues(n - 1));
+  EXPECT_LE(largestDistanceFromSpan(direct.vectors, lobpcg.vectors, mass), 1e-4);
+}
 } // namespace
 
 // The preconditioned solve converges to the eigenpairs of S itself (the sparsified operator only
@@ -391,13 +409,7 @@ TEST(GeneralizedEigensolver, PreconditionedLobpcgMatchesTheDirectSolveOnAWideKer
   ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, options, lobpcg, error)) << error;
   // It really took the preconditioned path: a factor far smaller than the direct one.
   EXPECT_LT(lobpcg.factor_nonzeros * 3, direct.factor_nonzeros);
-  const double top = direct.eigenvalues(n - 1);
-  EXPECT_LE((lobpcg.eigenvalues - direct.eigenvalues).cwiseAbs().maxCoeff(), 1e-9 * top);
-  EXPECT_LE(std::abs(lobpcg.eigenvalues(0)), 1e-12 * top);
-  const Eigen::MatrixXd G = lobpcg.vectors.transpose() * mass.asDiagonal() * lobpcg.vectors;
-  EXPECT_LE((G - Eigen::MatrixXd::Identity(n, n)).cwiseAbs().maxCoeff(), 1e-10);
-  EXPECT_LE(maxResidual(S, mass, lobpcg), options.lobpcg_tolerance * lobpcg.eigenvalues(n - 1));
-  EXPECT_LE(largestDistanceFromSpan(direct.vectors, lobpcg.vectors, mass), 1e-4);
+  expectSameEigenpairs(S, mass, direct, lobpcg, options.lobpcg_tolerance);
 
   // Random masses: no symmetry, so the start vectors are not S's, and LOBPCG has to iterate.
   torusHeatKernelPencil(48, S, mass, true);
@@ -531,4 +543,35 @@ TEST(GeneralizedEigensolver, PreconditionedLobpcgFindsEveryComponentsZeroEigenva
   EXPECT_LE(std::abs(lobpcg.eigenvalues(1)), 1e-12 * top);
   EXPECT_GT(lobpcg.eigenvalues(2), 1e-3 * top);
   EXPECT_LE((lobpcg.eigenvalues - direct.eigenvalues).cwiseAbs().maxCoeff(), 1e-9 * top);
+}
+
+// On a pencil large enough for the coarse start (the aggregates' eigenvectors, interpolated and
+// smoothed, instead of the sparsified operator's), the LOBPCG still converges to S's eigenpairs,
+// every copy of the torus's 4- and 8-fold eigenvalues included (n = 29 ends a multiplet), and the
+// default method takes that path where the direct solve would also fit: the same bits.
+TEST(GeneralizedEigensolver, PreconditionedLobpcgFromACoarseStartMatchesTheDirectSolve)
+{
+  for (const bool varied : {false, true}) {
+    SCOPED_TRACE(varied ? "random masses" : "uniform masses");
+    Eigen::SparseMatrix<double> S;
+    Eigen::VectorXd mass;
+    torusHeatKernelPencil(120, S, mass, varied);
+    const int n = 29, m = 29 + 8;
+    EigenSolverResult direct, lobpcg, automatic;
+    std::string error;
+    ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, sparseOptions(EigenMethod::kBlockLanczos), direct, error)) << error;
+    const EigenSolverOptions options = sparseOptions(EigenMethod::kPreconditionedLobpcg);
+    ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, options, lobpcg, error)) << error;
+    EXPECT_GE(lobpcg.start_aggregates, 10 * m); // the coarse start ran
+    EXPECT_LT(lobpcg.start_aggregates, S.rows() / 10);
+    EXPECT_GE(lobpcg.lobpcg_iterations, 2);
+    expectSameEigenpairs(S, mass, direct, lobpcg, options.lobpcg_tolerance);
+
+    EigenSolverOptions automatic_options = sparseOptions(EigenMethod::kAutomatic);
+    automatic_options.memory_limit_bytes = 0; // the direct solve fits
+    ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, automatic_options, automatic, error)) << error;
+    EXPECT_EQ(automatic.start_aggregates, lobpcg.start_aggregates);
+    EXPECT_TRUE(automatic.eigenvalues == lobpcg.eigenvalues);
+    EXPECT_TRUE(automatic.vectors == lobpcg.vectors);
+  }
 }

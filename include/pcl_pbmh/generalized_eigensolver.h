@@ -27,18 +27,22 @@ enum class EigenMethod {
   kSpectraLanczos,
   /// LOBPCG on S itself (src/lobpcg.cpp), preconditioned by the Cholesky factor of a sparsified
   /// S - sigma M (the edges of at least preconditioner_ratio of a row's strongest kernel value,
-  /// src/laplacian_sparsification.h) and started from that sparsified operator's eigenvectors
-  /// (block Lanczos on its shift-invert). It never factorises S, whose fill is what limits the
-  /// other methods on wide kernels and large clouds. Converged when every wanted pair's residual
-  /// ||S h - lambda M h||_{M^-1} is below lobpcg_tolerance times the largest wanted eigenvalue.
-  /// Needs a weighted-graph Laplacian (off-diagonal entries <= 0) and n <= band_size; otherwise,
-  /// or where sparsifying keeps more than half of S, the block Lanczos runs instead.
+  /// src/laplacian_sparsification.h). Start block: the eigenvectors of the Galerkin projection of
+  /// (S, M) onto aggregates of those strong edges (src/coarse_space.h), interpolated and smoothed
+  /// by two preconditioner solves, where there are at least 10 aggregates per block column (about
+  /// 40,000 quasi-uniform points for 100 bases); else the sparsified operator's eigenvectors
+  /// (block Lanczos on its shift-invert, ~5x the cost). It never factorises S, whose fill is what
+  /// limits the other methods on wide kernels and large clouds. Converged when every wanted pair's
+  /// residual ||S h - lambda M h||_{M^-1} is below lobpcg_tolerance times the largest wanted
+  /// eigenvalue. Needs a weighted-graph Laplacian (off-diagonal entries <= 0) and n <= band_size;
+  /// otherwise, or where sparsifying keeps more than half of S, the block Lanczos runs instead.
   kPreconditionedLobpcg,
-  /// Default: kBlockLanczos, unless its memory estimate (estimateEigenSolverBytes) is over
-  /// memory_limit_bytes; then kPreconditionedLobpcg, whose factor is that of a sparsified S
-  /// (about 1/6 of the fill-in: 11.1 instead of 22.5 GB for 100 bases on a million points, and
-  /// faster there too, docs/BENCHMARKS.md). Below that size the direct solve is as fast or faster
-  /// and needs fewer steps, so it stays the first choice.
+  /// Default. kPreconditionedLobpcg where it gets the coarse start and its memory estimate fits
+  /// (1.6x faster than the direct solve at 50,000 Fibonacci points, 100 bases, with a fifth of
+  /// the factor; docs/BENCHMARKS.md), falling back to kBlockLanczos if it fails there; else
+  /// kBlockLanczos if its estimate (estimateEigenSolverBytes) fits memory_limit_bytes; else
+  /// kPreconditionedLobpcg with whichever start applies. Small problems (no coarse start) thus
+  /// keep the direct solve, as fast there and exact in fewer steps.
   kAutomatic,
 };
 
@@ -82,7 +86,7 @@ struct EigenSolverOptions
   /// so each is reported as 0 at once, 0 again every 0.25 s while it runs, then 1) or
   /// "eigen factorisation" (Eigen's), then (kPreconditionedLobpcg only, whose two factorisation
   /// stages are those of the sparsified operator) "eigen start vectors" (converged start pairs
-  /// over n + guards), then "eigen iterations" (converged pairs over n), and from
+  /// over n + guards; the coarse start reports 0 and 1 only), then "eigen iterations" (converged pairs over n), and from
   /// computeManifoldHarmonics "eigenvalue estimates" (points of the 2t extrapolation done). Every
   /// call is made on the calling thread (the factorisation itself runs on a worker thread then).
   /// The dense path (small problems) reports no solver stage.
@@ -99,6 +103,9 @@ struct EigenSolverResult
   int lanczos_runs = 0;        ///< number of shift-invert Lanczos runs (0: dense solve)
   int operations = 0;          ///< right-hand sides solved with the factorisation (block solves count each column)
   int lobpcg_iterations = 0;   ///< kPreconditionedLobpcg: LOBPCG iterations (0 on the other paths)
+  /// kPreconditionedLobpcg: aggregates of the coarse start (0: the start was the sparsified
+  /// operator's eigenvectors, or another path ran)
+  int start_aggregates = 0;
   double factorization_seconds = 0.0;
   double iteration_seconds = 0.0;
   std::size_t factor_nonzeros = 0;
@@ -142,7 +149,8 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
  *  factor's exact entry count at 9 bytes each, before the numeric factorisation allocates it.
  *  kPreconditionedLobpcg (n <= band_size): its two phases' blocks (src/generalized_eigensolver.cpp,
  *  preconditionedPathBytes) plus the factor term for a fifth of S's nonzeros (checked exactly after
- *  the analysis as well). kAutomatic: the estimate of the method it picks.
+ *  the analysis as well). kAutomatic: the larger of the two methods' estimates where both fit the
+ *  limit (it may run either), else the one it picks.
  *  Measured peak RSS increments stay below it (docs/RELIABILITY.md). */
 std::size_t
 estimateEigenSolverBytes(Eigen::Index rows, Eigen::Index nonzeros, int n, const EigenSolverOptions& options);
