@@ -725,7 +725,7 @@ main(int argc, char** argv)
               "cutoff: %s\n",
               o.bases, o.extrapolate ? "on" : "off",
               o.factorization == pcl_pbmh::Factorization::kCholmodSupernodal ? "cholmod" : "eigen",
-              o.method == pcl_pbmh::EigenMethod::kAutomatic        ? "auto (block unless over the memory limit)"
+              o.method == pcl_pbmh::EigenMethod::kAutomatic        ? "auto (LOBPCG where it gets a coarse start, else block unless over the memory limit)"
               : o.method == pcl_pbmh::EigenMethod::kBlockLanczos   ? "block"
               : o.method == pcl_pbmh::EigenMethod::kSpectraLanczos ? "spectra"
                                                                    : "lobpcg",

@@ -135,10 +135,22 @@ public:
   virtual std::size_t nonzeros() const = 0;
 };
 
-/// Right-hand sides per CHOLMOD solve call (CholmodFactor::solve). The block Lanczos solves 8-16
-/// at a time (one call); the LOBPCG's 100 go in two calls, measured 5 % slower at 250,000 points
-/// (in the noise of that machine) for half the workspace.
-constexpr Eigen::Index kSolveSlabColumns = 50;
+/// Bytes of CHOLMOD's solve workspace (an N x slab block beside the caller's blocks) that
+/// CholmodFactor::solve keeps to: right-hand sides go in slabs of at most
+/// solveSlabColumns(N) columns. Wide slabs read the factor fewer times (250,000 points, the
+/// LOBPCG's sparsified factor: 99 columns in one call 1.50-1.66 s, in two calls of 50 2.07-2.57 s);
+/// at a million points a 100-column workspace is 0.8 GB, and 50-column slabs kept the LOBPCG's
+/// peak 0.4 GB lower (11,165 instead of 11,565 MiB, under the 12 GB target). 400 MB gives whole
+/// blocks of 125 columns up to ~400,000 rows and 50-column slabs at a million.
+constexpr double kSolveWorkspaceBytes = 400e6;
+
+/// Right-hand sides per CHOLMOD solve call for N rows: the workspace budget above, at least 16
+/// (the block Lanczos's blocks, 8-16 columns, always go in one call).
+Eigen::Index
+solveSlabColumns(Eigen::Index rows)
+{
+  return std::max<Eigen::Index>(16, static_cast<Eigen::Index>(kSolveWorkspaceBytes / (8.0 * static_cast<double>(rows))));
+}
 
 /// The numeric stage's name as reported: its size from the analysis, so that a long wait is
 /// explained (e.g. "eigen factorisation (1.2e+12 flops, 2.91 GB factor)").
@@ -205,15 +217,15 @@ public:
   /// (measured: a quarter of the LOBPCG's time at 250,000 points went to the kernel) and held two
   /// more blocks at its peak. Same arithmetic, same bits.
   ///
-  /// The right-hand sides go in slabs of at most kSolveSlabColumns columns, so that CHOLMOD's
-  /// workspace (an N x slab block beside the caller's blocks) stays half of a 100-column block:
-  /// 0.4 GB less at the LOBPCG's peak for a million points.
+  /// The right-hand sides go in slabs of solveSlabColumns(N) columns, so that CHOLMOD's workspace
+  /// stays within kSolveWorkspaceBytes.
   void
   solve(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const override
   {
     x.resize(b.rows(), b.cols());
-    for (Eigen::Index first = 0; first < b.cols(); first += kSolveSlabColumns) {
-      const Eigen::Index width = std::min(kSolveSlabColumns, b.cols() - first);
+    const Eigen::Index slab = solveSlabColumns(b.rows());
+    for (Eigen::Index first = 0; first < b.cols(); first += slab) {
+      const Eigen::Index width = std::min(slab, b.cols() - first);
       cholmod_dense rhs = denseView(const_cast<double*>(b.col(first).data()), b.rows(), width);
       cholmod_dense solution = denseView(x.col(first).data(), x.rows(), width);
       cholmod_dense* solution_handle = &solution;
@@ -483,8 +495,9 @@ constexpr int kCoarseSmoothingSteps = 2;
 /// Peak bytes of the preconditioned path besides the factor: the start phase (block Lanczos on the
 /// sparsified operator, m = n + guards pairs) or the LOBPCG phase (X and S X: 2 m; the new
 /// directions W and P with their images: 4 n; residuals and their preconditioned copy: 2 n; the
-/// result: n), whichever is larger, plus the sparsified lower triangle with 64-bit indices
-/// (bounded by kMostKeptShare of S's, 12 bytes per entry).
+/// product's slabs; CHOLMOD's solve workspace; the result: n), whichever is larger, plus the
+/// sparsified lower triangle with 64-bit indices (bounded by kMostKeptShare of S's, 12 bytes per
+/// entry).
 double
 preconditionedPathBytes(double N, double nonzeros, int n)
 {
@@ -492,7 +505,8 @@ preconditionedPathBytes(double N, double nonzeros, int n)
   const double b = automaticBlockSize(static_cast<int>(m));
   const double ncv = std::min(N, std::max(2.0 * m + 20.0, m + 4.0 * b));
   const double start_phase = 2.0 * ncv + 4.0 * b;
-  const double lobpcg_phase = 2.0 * m + 7.0 * n + 2.0 * static_cast<double>(detail::kSlabColumns);
+  const double solve_workspace = std::min(m, static_cast<double>(solveSlabColumns(static_cast<Eigen::Index>(N))));
+  const double lobpcg_phase = 2.0 * m + 7.0 * n + 2.0 * static_cast<double>(detail::kSlabColumns) + solve_workspace;
   return 8.0 * N * (std::max(start_phase, lobpcg_phase) + n) + 12.0 * 0.5 * kMostKeptShare * nonzeros;
 }
 

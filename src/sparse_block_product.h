@@ -46,12 +46,25 @@ symmetricTimesBlock(const Eigen::SparseMatrix<double>& S, const Eigen::MatrixXd&
       Yt.resize(kSlabColumns, N);
     }
     Xt.topRows(width) = X.middleCols(first, width).transpose();
+    if (width == kSlabColumns) {
+      // Full slabs: a fixed-size accumulator the compiler keeps in registers.
+      using Slab = Eigen::Matrix<double, kSlabColumns, 1>;
 #pragma omp parallel for schedule(dynamic, 4096)
-    for (Index c = 0; c < N; ++c) {
-      auto y = Yt.col(c).head(width);
-      y.setZero();
-      for (Eigen::SparseMatrix<double>::InnerIterator it(S, c); it; ++it)
-        y.noalias() += it.value() * Xt.col(it.row()).head(width);
+      for (Index c = 0; c < N; ++c) {
+        Slab y = Slab::Zero();
+        for (Eigen::SparseMatrix<double>::InnerIterator it(S, c); it; ++it)
+          y.noalias() += it.value() * Eigen::Map<const Slab>(Xt.col(it.row()).data());
+        Eigen::Map<Slab>(Yt.col(c).data()) = y;
+      }
+    }
+    else {
+#pragma omp parallel for schedule(dynamic, 4096)
+      for (Index c = 0; c < N; ++c) {
+        auto y = Yt.col(c).head(width);
+        y.setZero();
+        for (Eigen::SparseMatrix<double>::InnerIterator it(S, c); it; ++it)
+          y.noalias() += it.value() * Xt.col(it.row()).head(width);
+      }
     }
     Y.middleCols(first, width) = Yt.topRows(width).transpose();
   }
