@@ -58,22 +58,43 @@ aggregateStrongNeighbourhoods(const SparseMatrix& stiffness, const StrongEdges& 
   return count;
 }
 
+namespace {
+
+/// Rows grouped by aggregate: members[first[a] .. first[a + 1]) are aggregate a's rows, ascending.
+struct AggregateMembers
+{
+  std::vector<Index> first;   ///< count + 1 offsets
+  std::vector<Index> members; ///< N rows
+};
+
+/// Counting sort of the rows by aggregate.
+AggregateMembers
+membersOfAggregates(const std::vector<int>& aggregate, int count)
+{
+  const Index N = static_cast<Index>(aggregate.size());
+  AggregateMembers grouped;
+  grouped.first.assign(static_cast<std::size_t>(count) + 1, 0);
+  grouped.members.resize(static_cast<std::size_t>(N));
+  for (Index i = 0; i < N; ++i)
+    ++grouped.first[static_cast<std::size_t>(aggregate[static_cast<std::size_t>(i)]) + 1];
+  for (int a = 0; a < count; ++a)
+    grouped.first[static_cast<std::size_t>(a) + 1] += grouped.first[static_cast<std::size_t>(a)];
+  std::vector<Index> next(grouped.first.begin(), grouped.first.end() - 1);
+  for (Index i = 0; i < N; ++i)
+    grouped.members[static_cast<std::size_t>(next[static_cast<std::size_t>(aggregate[static_cast<std::size_t>(i)])]++)] = i;
+  return grouped;
+}
+
+} // namespace
+
 void
 projectOntoAggregates(const SparseMatrix& stiffness, const Eigen::VectorXd& mass, std::vector<int> aggregate, int count,
                       CoarseSpace& coarse)
 {
   const Index N = stiffness.cols();
-  // Members of each aggregate, in row order.
-  std::vector<Index> first(static_cast<std::size_t>(count) + 1, 0), members(static_cast<std::size_t>(N));
-  for (Index i = 0; i < N; ++i)
-    ++first[static_cast<std::size_t>(aggregate[static_cast<std::size_t>(i)]) + 1];
-  for (int a = 0; a < count; ++a)
-    first[static_cast<std::size_t>(a) + 1] += first[static_cast<std::size_t>(a)];
-  {
-    std::vector<Index> next(first.begin(), first.end() - 1);
-    for (Index i = 0; i < N; ++i)
-      members[static_cast<std::size_t>(next[static_cast<std::size_t>(aggregate[static_cast<std::size_t>(i)])]++)] = i;
-  }
+  const AggregateMembers grouped = membersOfAggregates(aggregate, count);
+  const std::vector<Index>& first = grouped.first;
+  const std::vector<Index>& members = grouped.members;
   // Column a of P^T S P: sum over the members' columns of S, entries binned by aggregate. Each
   // column's sums run in a fixed order (members, then S's column order): independent of threads.
   std::vector<std::vector<std::pair<int, double>>> columns(static_cast<std::size_t>(count));

@@ -133,6 +133,9 @@ public:
   /// Many right-hand sides at once (one pass over the factor: BLAS 3 in CHOLMOD's supernodal solve).
   virtual void solve(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const = 0;
   virtual std::size_t nonzeros() const = 0;
+  /// The factorisation's fill-reducing order: position k holds the row eliminated k-th. A nested
+  /// dissection, so also an order with locality (see symmetricTimesBlock).
+  virtual std::vector<Eigen::Index> eliminationOrder() const = 0;
 };
 
 /// Bytes of CHOLMOD's solve workspace (an N x slab block beside the caller's blocks) that
@@ -244,6 +247,13 @@ public:
     }
   }
   std::size_t nonzeros() const override { return lnz_; }
+  std::vector<Eigen::Index>
+  eliminationOrder() const override
+  {
+    const cholmod_factor* L = solver_.factor();
+    const auto* perm = static_cast<const SuiteSparse_long*>(L->Perm);
+    return std::vector<Eigen::Index>(perm, perm + L->n);
+  }
   ~CholmodFactor() override
   {
     for (cholmod_dense** block : {&workspace_y_, &workspace_e_})
@@ -339,6 +349,16 @@ public:
     x = solver_.solve(b);
   }
   std::size_t nonzeros() const override { return static_cast<std::size_t>(solver_.matrixL().nestedExpression().nonZeros()); }
+  std::vector<Eigen::Index>
+  eliminationOrder() const override
+  {
+    // P is the permutation applied to the rows (row i goes to position P(i)): invert it.
+    const auto& P = solver_.permutationP().indices();
+    std::vector<Eigen::Index> order(static_cast<std::size_t>(P.size()));
+    for (Eigen::Index i = 0; i < P.size(); ++i)
+      order[static_cast<std::size_t>(P(i))] = i;
+    return order;
+  }
 
 private:
   Eigen::SimplicialLDLT<FactorMatrix, Eigen::Lower> solver_;
@@ -631,8 +651,11 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
     };
   }
   detail::SlabWorkspace slabs; // reused by every product (no fresh pages per call)
-  const detail::BlockOperator apply_stiffness = [&S, &slabs](const Eigen::MatrixXd& X, Eigen::MatrixXd& Y) {
-    detail::symmetricTimesBlock(S, X, Y, slabs);
+  // Products with S in the factor's elimination order (a nested dissection: neighbouring rows
+  // come together whatever the cloud's point order; see symmetricTimesBlock).
+  const std::vector<Eigen::Index> row_order = factor->eliminationOrder();
+  const detail::BlockOperator apply_stiffness = [&S, &slabs, &row_order](const Eigen::MatrixXd& X, Eigen::MatrixXd& Y) {
+    detail::symmetricTimesBlock(S, X, Y, slabs, row_order);
   };
   const detail::BlockOperator precondition = [&factor](const Eigen::MatrixXd& X, Eigen::MatrixXd& Y) {
     factor->solve(X, Y);

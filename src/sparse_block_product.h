@@ -13,6 +13,7 @@
 #include <Eigen/SparseCore>
 
 #include <algorithm>
+#include <vector>
 
 namespace pcl_pbmh {
 namespace detail {
@@ -30,9 +31,14 @@ struct SlabWorkspace
 };
 
 /// Y = S X. S: N x N symmetric with both triangles stored (column major); X: N x b; Y resized.
+/// `order`: the rows in the order they are computed (empty: 0 .. N - 1). Each output row is summed
+/// in S's storage order whatever the traversal, so the order changes the speed, never the bits:
+/// rows that share neighbours should come together, so that X's slab rows they read stay in cache
+/// (a cloud in random point order read them from memory at nearly every nonzero: 8 s instead of
+/// 2.1 s in a nested-dissection order for 99 columns at 250,000 random points, 397 nonzeros per row).
 inline void
 symmetricTimesBlock(const Eigen::SparseMatrix<double>& S, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
-                    SlabWorkspace& workspace)
+                    SlabWorkspace& workspace, const std::vector<Eigen::Index>& order = {})
 {
   using Index = Eigen::Index;
   const Index N = S.cols(), b = X.cols();
@@ -50,7 +56,8 @@ symmetricTimesBlock(const Eigen::SparseMatrix<double>& S, const Eigen::MatrixXd&
       // Full slabs: a fixed-size accumulator the compiler keeps in registers.
       using Slab = Eigen::Matrix<double, kSlabColumns, 1>;
 #pragma omp parallel for schedule(dynamic, 4096)
-      for (Index c = 0; c < N; ++c) {
+      for (Index k = 0; k < N; ++k) {
+        const Index c = order.empty() ? k : order[static_cast<std::size_t>(k)];
         Slab y = Slab::Zero();
         for (Eigen::SparseMatrix<double>::InnerIterator it(S, c); it; ++it)
           y.noalias() += it.value() * Eigen::Map<const Slab>(Xt.col(it.row()).data());
@@ -59,7 +66,8 @@ symmetricTimesBlock(const Eigen::SparseMatrix<double>& S, const Eigen::MatrixXd&
     }
     else {
 #pragma omp parallel for schedule(dynamic, 4096)
-      for (Index c = 0; c < N; ++c) {
+      for (Index k = 0; k < N; ++k) {
+        const Index c = order.empty() ? k : order[static_cast<std::size_t>(k)];
         auto y = Yt.col(c).head(width);
         y.setZero();
         for (Eigen::SparseMatrix<double>::InnerIterator it(S, c); it; ++it)

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <numeric>
 #include <random>
 #include <string>
 #include <thread>
@@ -574,4 +575,36 @@ TEST(GeneralizedEigensolver, PreconditionedLobpcgFromACoarseStartMatchesTheDirec
     EXPECT_TRUE(automatic.eigenvalues == lobpcg.eigenvalues);
     EXPECT_TRUE(automatic.vectors == lobpcg.vectors);
   }
+}
+
+// Point order: the same pencil with its rows in a random order (as a cloud in random point order
+// gives) has the same LOBPCG eigenpairs, permuted, to the solver's tolerance (the aggregates, the
+// elimination order and so the rounding differ).
+TEST(GeneralizedEigensolver, PreconditionedLobpcgDoesNotDependOnTheRowOrder)
+{
+  Eigen::SparseMatrix<double> S;
+  Eigen::VectorXd mass;
+  torusHeatKernelPencil(120, S, mass, true);
+  const Eigen::Index N = S.rows();
+  std::vector<int> shuffled(static_cast<std::size_t>(N));
+  std::iota(shuffled.begin(), shuffled.end(), 0);
+  std::mt19937 rng(11);
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> P(N);
+  for (Eigen::Index i = 0; i < N; ++i)
+    P.indices()(i) = shuffled[static_cast<std::size_t>(i)]; // row i goes to shuffled[i]
+  Eigen::SparseMatrix<double> permuted;
+  permuted = S.twistedBy(P);
+  const Eigen::VectorXd permuted_mass = P * mass;
+  const int n = 21;
+  const EigenSolverOptions options = sparseOptions(EigenMethod::kPreconditionedLobpcg);
+  EigenSolverResult original, reordered;
+  std::string error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, options, original, error)) << error;
+  ASSERT_TRUE(solveSmallestEigenpairs(permuted, permuted_mass, n, options, reordered, error)) << error;
+  EXPECT_GT(reordered.start_aggregates, 0);
+  const double top = original.eigenvalues(n - 1);
+  EXPECT_LE((reordered.eigenvalues - original.eigenvalues).cwiseAbs().maxCoeff(), 1e-9 * top);
+  const Eigen::MatrixXd back = P.transpose() * reordered.vectors; // rows in the original order
+  EXPECT_LE(largestDistanceFromSpan(original.vectors, back, mass), 1e-4);
 }
