@@ -590,15 +590,17 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
   std::string why;
   if (!strong.build(S, mass, options.preconditioner_ratio, why))
     return PathOutcome::kNotApplicable;
-  SparseMatrix lower;
-  detail::sparsifyLaplacian(S, strong, lower);
-  const double kept = 2.0 * static_cast<double>(lower.nonZeros()) - static_cast<double>(N);
-  if (kept > kMostKeptShare * static_cast<double>(S.nonZeros()))
-    return PathOutcome::kNotApplicable;
+  // The aggregates first: where only a coarse start would do, their count decides before the
+  // sparsified copy of S is made.
   std::vector<int> aggregate;
   const int aggregates = detail::aggregateStrongNeighbourhoods(S, strong, aggregate);
   const bool coarse_start = aggregates >= kAggregatesPerStartColumn * m;
   if (only_with_coarse_start && !coarse_start)
+    return PathOutcome::kNotApplicable;
+  SparseMatrix lower;
+  detail::sparsifyLaplacian(S, strong, lower);
+  const double kept = 2.0 * static_cast<double>(lower.nonZeros()) - static_cast<double>(N);
+  if (kept > kMostKeptShare * static_cast<double>(S.nonZeros()))
     return PathOutcome::kNotApplicable;
   FactorMatrix K = lower;
   lower = SparseMatrix();
@@ -918,6 +920,7 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
         return true;
       }
       result = EigenSolverResult();
+      error.clear();
     }
     return solveSmallestEigenpairs(stiffness, mass, n, chosen, result, error);
   }
