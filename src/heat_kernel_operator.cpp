@@ -29,6 +29,9 @@
 namespace pcl_pbmh {
 namespace {
 
+/// Share of the moment tolerance that the automatic rule's refinement steps aim at.
+constexpr double kRefinementTarget = 0.97;
+
 /// Fraction of the 2D Gaussian's second moment lost by truncating at r^2 = 4 t u.
 double
 truncatedSecondMomentFraction(double u)
@@ -231,109 +234,165 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     break;
   }
   case ParameterRule::kAutomatic: {
-    const int candidates = 5;
-    std::vector<double> factors(candidates);
-    for (int k = 0; k < candidates; ++k)
+    const int ladder = 5;
+    std::vector<double> factors(ladder);
+    for (int k = 0; k < ladder; ++k)
       factors[k] = std::pow(std::sqrt(2.0), k);
     const Eigen::Index N = points.cols();
     const bool local = heat_time_scale.size() > 0;
     if (local && heat_time_scale.size() != N)
       throw std::invalid_argument("selectHeatKernelParameters: heat_time_scale must be empty or have one value per point");
-    // Pair factor (rho_i + rho_j) / 2 of the local heat time (1 with one t); the search reaches the
-    // widest pair of the widest candidate.
+    // Pair factor (rho_i + rho_j) / 2 of the local heat time (1 with one t).
     const double rho_max = local ? heat_time_scale.maxCoeff() : 1.0;
     auto pairFactor = [&](Eigen::Index i, Eigen::Index j) {
       return local ? 0.5 * (heat_time_scale(i) + heat_time_scale(j)) : 1.0;
     };
     const Eigen::Index samples = std::min<Eigen::Index>(N, std::max(1, options.moment_samples));
-    // Deterministic, order-dependent only through the stride: spread over the whole index range.
     pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
     buildCentredTree(points, tree);
-    // NaN marks a sample whose kernel is cut by a boundary at that t (excluded, see below).
-    std::vector<std::vector<double>> errors(candidates, std::vector<double>(samples, 0.0));
-    auto searchRadius = [&](Eigen::Index i) {
-      const double rho = local ? 0.5 * (heat_time_scale(i) + rho_max) : 1.0;
-      return c * std::sqrt(factors.back() * h2 * rho) * (1.0 + 1e-6) + 1e-6 * spacing;
-    };
+    const double m0_expected = 1.0 - std::exp(-c * c / 4.0);
+    // 90th percentile over the samples of the moment error of each candidate factor (t = f h^2),
+    // measured with the kernel truncated at c sqrt(t). Samples: deterministic stride over the
+    // whole index range.
+    auto momentErrors = [&](const std::vector<double>& candidates) {
+      const std::size_t count = candidates.size();
+      const double widest = *std::max_element(candidates.begin(), candidates.end());
+      // NaN marks a sample whose kernel is cut by a boundary at that t (excluded, see below).
+      std::vector<std::vector<double>> errors(count, std::vector<double>(samples, 0.0));
 #pragma omp parallel num_threads(resolveThreads(0))
-    {
-      pcl::Indices nn;
-      std::vector<float> nn_d2;
+      {
+        pcl::Indices nn;
+        std::vector<float> nn_d2;
 #pragma omp for schedule(dynamic, 16)
-      for (Eigen::Index s = 0; s < samples; ++s) {
-        const Eigen::Index i = (s * N) / samples;
-        tree.radiusSearch(static_cast<int>(i), searchRadius(i), nn, nn_d2);
-        const Eigen::Vector3d n = normals.col(i);
-        const Eigen::Matrix3d tangent = Eigen::Matrix3d::Identity() - n * n.transpose();
-        for (int k = 0; k < candidates; ++k) {
-          const double t = factors[k] * h2 * (local ? heat_time_scale(i) : 1.0); // at point i
-          const SheetTest coupled{points, normals, sheet_noise,
-                                  options.coupling == SheetCoupling::kNormalConsistent};
-          double m0 = 0.0;
-          Eigen::Vector3d m1 = Eigen::Vector3d::Zero();
-          Eigen::Matrix3d m2 = Eigen::Matrix3d::Zero();
-          for (std::size_t q = 0; q < nn.size(); ++q) {
-            const Eigen::Vector3d d = points.col(nn[q]) - points.col(i);
-            const double d2 = d.squaredNorm();
-            const double t_pair = factors[k] * h2 * pairFactor(i, nn[q]);
-            if (d2 > c * c * t_pair || !coupled(i, nn[q], d2))
-              continue;
-            const double g = areas(nn[q]) * std::exp(-d2 / (4.0 * t_pair)) / (4.0 * M_PI * t_pair);
-            const Eigen::Vector3d dt = tangent * d;
-            m0 += g;
-            m1 += g * dt;
-            m2 += g * (dt * dt.transpose());
+        for (Eigen::Index s = 0; s < samples; ++s) {
+          const Eigen::Index i = (s * N) / samples;
+          // The search reaches the widest pair of the widest candidate.
+          const double rho = local ? 0.5 * (heat_time_scale(i) + rho_max) : 1.0;
+          tree.radiusSearch(static_cast<int>(i), c * std::sqrt(widest * h2 * rho) * (1.0 + 1e-6) + 1e-6 * spacing,
+                            nn, nn_d2);
+          const Eigen::Vector3d n = normals.col(i);
+          const Eigen::Matrix3d tangent = Eigen::Matrix3d::Identity() - n * n.transpose();
+          const SheetTest coupled{points, normals, sheet_noise, options.coupling == SheetCoupling::kNormalConsistent};
+          for (std::size_t k = 0; k < count; ++k) {
+            const double t = candidates[k] * h2 * (local ? heat_time_scale(i) : 1.0); // at point i
+            double m0 = 0.0;
+            Eigen::Vector3d m1 = Eigen::Vector3d::Zero();
+            Eigen::Matrix3d m2 = Eigen::Matrix3d::Zero();
+            for (std::size_t q = 0; q < nn.size(); ++q) {
+              const Eigen::Vector3d d = points.col(nn[q]) - points.col(i);
+              const double d2 = d.squaredNorm();
+              const double t_pair = candidates[k] * h2 * pairFactor(i, nn[q]);
+              if (d2 > c * c * t_pair || !coupled(i, nn[q], d2))
+                continue;
+              const double g = areas(nn[q]) * std::exp(-d2 / (4.0 * t_pair)) / (4.0 * M_PI * t_pair);
+              const Eigen::Vector3d dt = tangent * d;
+              m0 += g;
+              m1 += g * dt;
+              m2 += g * (dt * dt.transpose());
+            }
+            // Anisotropy of the tangent second-moment tensor: 0 for the continuous kernel on any
+            // smooth surface to first order (curvature changes its size by O(t kappa^2), not its
+            // shape on a sphere), but large when the sampling is too coarse along one direction
+            // (a lattice finer along one axis) or too irregular for the kernel.
+            const Eigen::Vector3d e =
+                Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m2, Eigen::EigenvaluesOnly).eigenvalues();
+            const double anisotropy = (e(2) - e(1)) / std::max(e(2) + e(1), std::numeric_limits<double>::min());
+            // A kernel cut by a boundary has its centroid displaced by ~1.1 sqrt(t) (half-plane);
+            // no t fixes such a point, so it does not vote. Interior quadrature noise stays far below.
+            const bool cut_by_boundary = m1.norm() > 0.3 * std::sqrt(t) * m0;
+            errors[k][static_cast<std::size_t>(s)] = cut_by_boundary
+                                                         ? std::numeric_limits<double>::quiet_NaN()
+                                                         : std::max(std::abs(m0 / m0_expected - 1.0), anisotropy);
           }
-          const double u = c * c / 4.0;
-          const double m0_expected = 1.0 - std::exp(-u);
-          // Anisotropy of the tangent second-moment tensor: 0 for the continuous kernel on any
-          // smooth surface to first order (curvature changes its size by O(t kappa^2), not its
-          // shape on a sphere), but large when the sampling is too coarse along one direction
-          // (a lattice finer along one axis) or too irregular for the kernel.
-          const Eigen::Vector3d e =
-              Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m2, Eigen::EigenvaluesOnly).eigenvalues();
-          const double anisotropy = (e(2) - e(1)) / std::max(e(2) + e(1), std::numeric_limits<double>::min());
-          // A kernel cut by a boundary has its centroid displaced by ~1.1 sqrt(t) (half-plane);
-          // no t fixes such a point, so it does not vote. Interior quadrature noise stays far below.
-          const bool cut_by_boundary = m1.norm() > 0.3 * std::sqrt(t) * m0;
-          errors[k][s] = cut_by_boundary ? std::numeric_limits<double>::quiet_NaN()
-                                         : std::max(std::abs(m0 / m0_expected - 1.0), anisotropy);
         }
       }
-    }
-    if (selection) {
-      selection->factors = factors;
-      selection->moment_error.clear();
-    }
+      std::vector<double> result(count);
+      for (std::size_t k = 0; k < count; ++k) {
+        std::vector<double> voting;
+        voting.reserve(errors[k].size());
+        for (double e : errors[k])
+          if (!std::isnan(e))
+            voting.push_back(e);
+        result[k] = voting.empty() ? std::numeric_limits<double>::infinity() : percentile(voting, 0.9);
+      }
+      return result;
+    };
+    std::vector<double> moment_error = momentErrors(factors);
     // First candidate within tolerance; if none is, the one with the smallest error (on strongly
     // curved or noisy clouds the error can grow with t, so the widest kernel is not the safest).
     int chosen = 0;
     double smallest = std::numeric_limits<double>::infinity();
     bool converged = false;
-    for (int k = 0; k < candidates; ++k) {
-      std::vector<double> voting;
-      voting.reserve(errors[k].size());
-      for (double e : errors[k])
-        if (!std::isnan(e))
-          voting.push_back(e);
-      const double e = voting.empty() ? std::numeric_limits<double>::infinity() : percentile(voting, 0.9);
-      if (selection)
-        selection->moment_error.push_back(e);
-      if (!converged && e <= options.moment_tolerance) {
+    for (int k = 0; k < ladder; ++k) {
+      if (!converged && moment_error[k] <= options.moment_tolerance) {
         chosen = k;
         converged = true;
       }
-      if (!converged && e < smallest) {
-        smallest = e;
+      if (!converged && moment_error[k] < smallest) {
+        smallest = moment_error[k];
         chosen = k;
       }
     }
+    double chosen_factor = factors[chosen], chosen_error = moment_error[chosen];
+    // Between a failing rung and the first passing one, a smaller passing t is sought by regula
+    // falsi on log(error) against log(t), until a step passes (the error falls as a power of t on irregular
+    // clouds, ~t^-1.3 on random ones): the rule's answer should not depend on the ladder's
+    // resolution, and a cloud whose error at 2.83 h^2 is just above the tolerance would otherwise
+    // get twice the nonzeros of one just below it.
+    if (converged && chosen > 0 && options.refinement_steps > 0) {
+      double lo = factors[chosen - 1], lo_error = moment_error[chosen - 1];
+      for (int step = 0; step < options.refinement_steps; ++step) {
+        if (!(lo_error > options.moment_tolerance) || !(chosen_error > 0.0) || !std::isfinite(lo_error))
+          break;
+        const double slope = std::log(chosen_error / lo_error) / std::log(chosen_factor / lo);
+        if (!(slope < 0.0))
+          break;
+        // Aimed a little inside the tolerance: the 90th percentile of 2,000 samples is itself
+        // uncertain by ~1 %, and a step aimed at the tolerance itself fails half the time.
+        double f = lo * std::pow(kRefinementTarget * options.moment_tolerance / lo_error, 1.0 / slope);
+        f = std::min(std::max(f, lo), chosen_factor);
+        const double e = momentErrors({f})[0];
+        factors.push_back(f);
+        moment_error.push_back(e);
+        if (e <= options.moment_tolerance) {
+          chosen_factor = f;
+          chosen_error = e;
+          break;
+        }
+        else {
+          lo = f;
+          lo_error = e;
+        }
+      }
+    }
+    parameters.t = chosen_factor * h2;
+    // Cutoff: the smallest c' <= c whose truncated tail of the kernel's second moment,
+    // (1 + u) e^-u with u = c'^2 / 4, is within `cutoff_error_share` of the moment error the
+    // sampling leaves at the chosen t. The correction below restores that tail in the continuum;
+    // what it leaves is a fraction of the tail, so this keeps the cutoff's error an order below the
+    // sampling's. Quasi-uniform clouds (moment error ~1e-4 to 1e-3) keep c; random ones (~0.025)
+    // get c' ~ 6, i.e. 0.73x the nonzeros, at unchanged eigenvalue errors (docs/OPERATOR.md).
+    double cut = c;
+    if (options.cutoff_error_share > 0.0 && std::isfinite(chosen_error)) {
+      const double allowed = options.cutoff_error_share * chosen_error;
+      double u_lo = 0.0, u_hi = c * c / 4.0; // tail(u) = (1 + u) e^-u decreases in u
+      if (1.0 - truncatedSecondMomentFraction(u_hi) < allowed) {
+        for (int it = 0; it < 60; ++it) {
+          const double u = 0.5 * (u_lo + u_hi);
+          (1.0 - truncatedSecondMomentFraction(u) <= allowed ? u_hi : u_lo) = u;
+        }
+        cut = std::max(options.smallest_cutoff_factor, 2.0 * std::sqrt(u_hi));
+      }
+    }
+    parameters.delta = std::min(c, cut) * std::sqrt(parameters.t);
     if (selection) {
-      selection->chosen_factor = factors[chosen];
+      selection->factors = factors;
+      selection->moment_error = moment_error;
+      selection->chosen_factor = chosen_factor;
+      selection->chosen_error = chosen_error;
+      selection->cutoff_factor = std::min(c, cut);
       selection->converged = converged;
     }
-    parameters.t = factors[chosen] * h2;
-    parameters.delta = c * std::sqrt(parameters.t);
     break;
   }
   }

@@ -104,7 +104,10 @@ TEST(PointLaplacian, ExactIdentities)
 // float coordinates scale exactly too).
 TEST(PointLaplacian, ScaleLaw)
 {
-  const Cloud::Ptr cloud = positions(makeSphere(2000, Sampling::kFibonacci));
+  // Random sampling too: its t comes from the refinement between two rungs and its cutoff from the
+  // measured moment error, which must be as scale free as the ladder.
+  for (const Sampling sampling : {Sampling::kFibonacci, Sampling::kRandom}) {
+  const Cloud::Ptr cloud = positions(makeSphere(2000, sampling));
   const LaplaceOperator a = defaultOperator(cloud);
   for (double s : {1.0 / 1024.0, 8.0, 4096.0}) {
     const LaplaceOperator b = defaultOperator(transformed(*cloud, Eigen::Affine3d(Eigen::Scaling(s))));
@@ -112,6 +115,8 @@ TEST(PointLaplacian, ScaleLaw)
     const Eigen::VectorXd la = smallestEigenvalues(a, 10), lb = smallestEigenvalues(b, 10);
     for (int i = 1; i < 10; ++i)
       EXPECT_NEAR(lb(i) * s * s, la(i), 1e-9 * la(i)) << "s = " << s << ", i = " << i;
+    EXPECT_NEAR(b.parameters.delta / s, a.parameters.delta, 1e-12 * a.parameters.delta);
+  }
   }
 }
 
@@ -200,6 +205,64 @@ TEST(PointLaplacian, AutomaticRuleAdaptsToSampling)
   EXPECT_EQ(quasi.getHeatTimeSelection().chosen_factor, 1.0);
   EXPECT_GE(random.getHeatTimeSelection().chosen_factor, 2.0);
   EXPECT_TRUE(quasi.getHeatTimeSelection().converged);
+}
+
+// Between the last failing rung of the ladder and the first passing one, the rule looks for a
+// smaller passing t; the cutoff then follows the moment error at that t: 7 sqrt(t) on quasi-uniform
+// clouds, at least 6 sqrt(t) on clouds that pass, with the truncated tail of the second moment
+// within its share of the moment error. Narrowing the cutoff must not move the eigenvalues by more
+// than a fraction of the sampling error (random 4,000: ~3e-3 on bands 1-3).
+TEST(PointLaplacian, AutomaticRuleRefinesTheHeatTimeAndNarrowsTheCutoffToTheSamplingError)
+{
+  PointLaplacian<pcl::PointXYZ> quasi;
+  const LaplaceOperator q = defaultOperator(positions(makeSphere(4000, Sampling::kFibonacci)), &quasi);
+  EXPECT_EQ(quasi.getHeatTimeSelection().cutoff_factor, 7.0);
+  EXPECT_NEAR(q.parameters.delta, 7.0 * std::sqrt(q.parameters.t), 1e-12 * q.parameters.delta);
+  EXPECT_EQ(quasi.getHeatTimeSelection().factors.size(), 5u) << "the first rung passes: nothing to refine";
+
+  const HeatKernelOptions defaults;
+  for (const std::uint64_t seed : {1u, 3u}) {
+    const Cloud::Ptr cloud = positions(makeSphere(4000, Sampling::kRandom, seed));
+    PointLaplacian<pcl::PointXYZ> refined, ladder;
+    HeatKernelOptions ladder_only;
+    ladder_only.refinement_steps = 0;
+    ladder_only.cutoff_error_share = 0.0;
+    ladder.setHeatKernelOptions(ladder_only);
+    const LaplaceOperator r = defaultOperator(cloud, &refined);
+    const LaplaceOperator l = defaultOperator(cloud, &ladder);
+    const HeatTimeSelection& sel = refined.getHeatTimeSelection();
+    const HeatTimeSelection& rungs = ladder.getHeatTimeSelection();
+    ASSERT_TRUE(sel.converged);
+    ASSERT_GT(sel.factors.size(), 5u) << "seed " << seed;
+    // The first passing rung k and the failing k - 1 bracket the refined factor, which passes.
+    std::size_t k = 0;
+    while (rungs.moment_error[k] > defaults.moment_tolerance)
+      ++k;
+    ASSERT_GT(k, 0u);
+    EXPECT_EQ(rungs.chosen_factor, rungs.factors[k]);
+    EXPECT_GT(sel.chosen_factor, rungs.factors[k - 1]);
+    EXPECT_LE(sel.chosen_factor, rungs.factors[k]);
+    EXPECT_LE(sel.chosen_error, defaults.moment_tolerance);
+    EXPECT_NEAR(r.parameters.t, sel.chosen_factor * r.parameters.spacing * r.parameters.spacing, 1e-12 * r.parameters.t);
+    // Cutoff: in [6, 7), its tail (1 + u) e^-u at the allowed share of the moment error.
+    const double c = sel.cutoff_factor, u = c * c / 4.0;
+    EXPECT_GE(c, 6.0);
+    EXPECT_LT(c, 7.0);
+    EXPECT_NEAR(r.parameters.delta, c * std::sqrt(r.parameters.t), 1e-12 * r.parameters.delta);
+    EXPECT_NEAR((1.0 + u) * std::exp(-u), defaults.cutoff_error_share * sel.chosen_error,
+                1e-6 * defaults.cutoff_error_share * sel.chosen_error);
+    EXPECT_LT(r.stiffness.nonZeros(), 0.8 * l.stiffness.nonZeros());
+    // Same t, cutoff 7: the eigenvalues barely move.
+    HeatKernelOptions wide_cut;
+    wide_cut.rule = ParameterRule::kExplicit;
+    wide_cut.t = r.parameters.t;
+    PointLaplacian<pcl::PointXYZ> wide;
+    wide.setHeatKernelOptions(wide_cut);
+    const LaplaceOperator w = defaultOperator(cloud, &wide);
+    const Eigen::VectorXd lr = smallestEigenvalues(r, 16), lw = smallestEigenvalues(w, 16);
+    for (int i = 1; i < 16; ++i)
+      EXPECT_NEAR(lr(i), lw(i), 5e-4 * lw(i)) << "seed " << seed << ", i = " << i;
+  }
 }
 
 TEST(PointLaplacian, NonFinitePointsGetNoRow)

@@ -81,7 +81,8 @@ expectFailure(const Outcome& o, const std::string& message, const std::string& p
   EXPECT_EQ(o.basis.vectors.size(), 0);
 }
 
-/// The generalized eigen identities of a full basis: S H = M H diag(mu), H^T M H = I, mu_0 = 0.
+/// The generalized eigen identities of a full basis: S H = M H diag(mu), H^T M H = I, mu_0 = 0 up
+/// to round-off (the dense path clamps negative round-off to 0, but keeps a positive one).
 void
 expectEigenIdentities(const LaplaceOperator& op, const HarmonicBasis& b)
 {
@@ -90,7 +91,8 @@ expectEigenIdentities(const LaplaceOperator& op, const HarmonicBasis& b)
   EXPECT_LE(residual.cwiseAbs().maxCoeff(), 1e-10 * std::max(1.0, S.cwiseAbs().maxCoeff()));
   const Eigen::MatrixXd G = b.vectors.transpose() * b.mass.asDiagonal() * b.vectors;
   EXPECT_LE((G - Eigen::MatrixXd::Identity(b.size(), b.size())).cwiseAbs().maxCoeff(), 1e-10);
-  EXPECT_EQ(b.eigenvalues(0), 0.0);
+  EXPECT_GE(b.eigenvalues(0), 0.0);
+  EXPECT_LE(b.eigenvalues(0), 1e-12 * b.eigenvalues(b.size() - 1));
 }
 
 ManifoldHarmonics<pcl::PointXYZ>::Ptr

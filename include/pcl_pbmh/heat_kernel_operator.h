@@ -40,11 +40,22 @@ struct HeatKernelOptions
   /// kExplicit: t in squared input units; delta in input units (0 = cutoff_factor * sqrt(t)).
   double t = 0.0;
   double delta = 0.0;
-  /// delta = cutoff_factor * sqrt(t) for the automatic and relative rules. A hard cutoff at 6 loses
-  /// 0.12 % of the kernel's second moment; the correction below restores it in the continuum, but
-  /// on a lattice the discrete set of points inside the cutoff circle leaves up to 7e-4 of it
-  /// (measured on the paper's cylinder); at 7 both effects are below 6e-5.
+  /// delta = cutoff_factor * sqrt(t) for the relative rule; the automatic rule's largest cutoff
+  /// (see cutoff_error_share). A hard cutoff at 6 loses 0.12 % of the kernel's second moment; the
+  /// correction below restores it in the continuum, but on a lattice the discrete set of points
+  /// inside the cutoff circle leaves up to 7e-4 of it (measured on the paper's cylinder); at 7 both
+  /// effects are below 6e-5.
   double cutoff_factor = 7.0;
+  /// Automatic rule: delta = c' sqrt(t) with c' the smallest factor <= cutoff_factor whose
+  /// truncated second-moment tail (1 + u) e^-u, u = c'^2 / 4, is at most this share of the moment
+  /// error at the chosen t (HeatTimeSelection::chosen_error): the cutoff's error is kept an order
+  /// below the sampling error the same test measures. Quasi-uniform clouds (moment error 1e-4 to
+  /// 1e-3) keep 7; a cloud that passes the tolerance of 0.025 gets at least 6.0, which is where
+  /// uniformly random clouds land (0.73x the nonzeros; their eigenvalue errors measured unchanged
+  /// at 4k-64k points, docs/OPERATOR.md "Cutoff"). 0 = always cutoff_factor.
+  double cutoff_error_share = 0.05;
+  /// Automatic rule: lower bound of c' (reached only by clouds that fail the moment tolerance).
+  double smallest_cutoff_factor = 5.0;
   /// Scale the kernel by 1 / (1 - e^-u (1 + u)), u = delta^2 / 4t, so the truncated kernel has the
   /// untruncated second moment (exact for quadratic fields in flat space).
   bool correct_cutoff = true;
@@ -61,6 +72,10 @@ struct HeatKernelOptions
   /// the operator gets too dense for million-point clouds; when no candidate passes, the one with
   /// the smallest error is used and HeatTimeSelection::converged is false.
   double moment_tolerance = 0.025;
+  /// Automatic rule: at most this many regula-falsi steps (log error against log t, aimed at 0.97
+  /// of the tolerance) between the last failing and the first passing candidate, each measuring
+  /// one more t, until one passes; the smallest passing t is used. 0 = the ladder's own value.
+  int refinement_steps = 2;
   /// Automatic rule: number of points on which the moments are measured (deterministic stride).
   int moment_samples = 2000;
   /// Automatic and relative rules: let the heat time follow the local sampling density,
@@ -87,9 +102,11 @@ struct HeatKernelOptions
 /** \brief Record of how the automatic rule decided (one entry per candidate tried). */
 struct HeatTimeSelection
 {
-  std::vector<double> factors;      ///< candidate c (t = c h^2)
+  std::vector<double> factors;      ///< candidate c (t = c h^2): the ladder, then refinement steps
   std::vector<double> moment_error; ///< 90th percentile over the samples of the moment error at c
   double chosen_factor = 0.0;
+  double chosen_error = 0.0;  ///< moment error at chosen_factor
+  double cutoff_factor = 0.0; ///< delta / sqrt(t) used
   bool converged = true; ///< false if no candidate passed (the one with the smallest error is used)
 };
 

@@ -70,7 +70,7 @@ public:
   /** \brief All heat-kernel options at once (rule, factors, coupling...). */
   void setHeatKernelOptions(const HeatKernelOptions& options) { options_ = options; }
   const HeatKernelOptions& getHeatKernelOptions() const { return options_; }
-  /** \brief Explicit heat time t (squared input units) and cutoff delta (input units; 0 = 6 sqrt(t)). */
+  /** \brief Explicit heat time t (squared input units) and cutoff delta (input units; 0 = HeatKernelOptions::cutoff_factor sqrt(t)). */
   void
   setHeatTime(double t, double delta = 0.0)
   {
