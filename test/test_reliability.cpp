@@ -617,3 +617,35 @@ TEST(Reliability, FuzzRegressionFarOutlierDoesNotInflateBoundaryCells)
   EXPECT_GT(o.basis.eigenvalues(2), 1.0);
   EXPECT_NEAR(o.basis.eigenvalues(2), clean.basis.eigenvalues(1), 0.1 * clean.basis.eigenvalues(1));
 }
+
+// ---- the default eigen solver's preconditioned path ----
+
+// The default method on a cloud with enough aggregates takes the LOBPCG with the coarse start
+// (coarse_space.h) and must give the direct solve's eigenpairs: here so that the sanitizers see
+// that path too (sparsifier, aggregates, coarse pencil, LOBPCG, products in elimination order).
+TEST(Reliability, DefaultSolverCoarseStartPathMatchesTheDirectSolve)
+{
+  // ~32 points per aggregate on a Fibonacci sphere: 8,000 points give ~250, above the 10 per
+  // block column that 9 wanted pairs plus 8 guards need.
+  const Cloud::Ptr cloud = positions(makeSphere(8000, Sampling::kFibonacci));
+  const LaplaceOperator op = defaultOperator(cloud);
+  const int n = 9; // l = 0, 1, 2 complete: no multiplet is cut
+  EigenSolverOptions automatic, direct;
+  direct.method = EigenMethod::kBlockLanczos;
+  EigenSolverResult a, d;
+  std::string error;
+  ASSERT_TRUE(solveSmallestEigenpairs(op.stiffness, op.mass, n, automatic, a, error)) << error;
+  ASSERT_TRUE(solveSmallestEigenpairs(op.stiffness, op.mass, n, direct, d, error)) << error;
+  EXPECT_GT(a.start_aggregates, 0) << "the coarse start was not taken";
+  EXPECT_GT(a.lobpcg_iterations, 0);
+  const double top = d.eigenvalues(n - 1);
+  for (int i = 0; i < n; ++i)
+    EXPECT_NEAR(a.eigenvalues(i), d.eigenvalues(i), 1e-9 * top) << "i = " << i;
+  // M-orthonormal and each vector in the direct solve's span (the sphere's l = 1 triplet and l = 2
+  // quintet are split only by the sampling, so compare subspaces, not columns).
+  const Eigen::MatrixXd G = a.vectors.transpose() * op.mass.asDiagonal() * a.vectors;
+  EXPECT_LE((G - Eigen::MatrixXd::Identity(n, n)).cwiseAbs().maxCoeff(), 1e-8);
+  const Eigen::MatrixXd overlap = d.vectors.transpose() * op.mass.asDiagonal() * a.vectors;
+  for (int c = 0; c < n; ++c)
+    EXPECT_NEAR(overlap.col(c).norm(), 1.0, 1e-6) << "column " << c;
+}
