@@ -2,7 +2,6 @@
  * pcl_pbmh: PB-MHB operator assembly and heat-time selection (see heat_kernel_operator.h).
  */
 #include <pcl_pbmh/heat_kernel_operator.h>
-#include <pcl_pbmh/radius_graph.h>
 
 #include "heat_kernel_pairs.h"
 #include "radius_rows.h"
@@ -57,18 +56,26 @@ median(std::vector<double> v)
 /// The kNormalConsistent pair rule (see SheetCoupling): symmetric in i and j, bit for bit.
 /// Part of the chord's climb out of the tangent planes that the turning of the normals does not
 /// explain (0 on a smooth sheet, ~ the noise on a noisy one, ~ the gap across two sheets).
+/// Points p_i, p_j, unit normals n_i, n_j, d2 = |p_j - p_i|^2.
+inline double
+unexplainedOffset(const Eigen::Vector3d& pi, const Eigen::Vector3d& ni, const Eigen::Vector3d& pj,
+                  const Eigen::Vector3d& nj, double d2)
+{
+  const Eigen::Vector3d d = pj - pi;
+  const double offset = std::max(std::abs(ni.dot(d)), std::abs(nj.dot(d)));
+  // sin(theta / 2) of the angle theta between the (unoriented) normals, from |n_i x n_j| and
+  // |n_i . n_j| without acos (accurate for small angles).
+  const double sin_theta = ni.cross(nj).norm();
+  const double cos_theta = std::abs(ni.dot(nj));
+  const double sin_half = sin_theta / std::sqrt(2.0 * (1.0 + cos_theta));
+  return offset - std::sqrt(d2) * sin_half;
+}
+
 inline double
 unexplainedOffset(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals, Eigen::Index i, Eigen::Index j,
                   double d2)
 {
-  const Eigen::Vector3d d = points.col(j) - points.col(i);
-  const double offset = std::max(std::abs(normals.col(i).dot(d)), std::abs(normals.col(j).dot(d)));
-  // sin(theta / 2) of the angle theta between the (unoriented) normals, from |n_i x n_j| and
-  // |n_i . n_j| without acos (accurate for small angles).
-  const double sin_theta = normals.col(i).cross(normals.col(j)).norm();
-  const double cos_theta = std::abs(normals.col(i).dot(normals.col(j)));
-  const double sin_half = sin_theta / std::sqrt(2.0 * (1.0 + cos_theta));
-  return offset - std::sqrt(d2) * sin_half;
+  return unexplainedOffset(points.col(i), normals.col(i), points.col(j), normals.col(j), d2);
 }
 
 /// The kNormalConsistent pair rule (see SheetCoupling): symmetric in i and j, bit for bit.
@@ -191,19 +198,40 @@ estimateSheetNoise(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& norma
   Eigen::VectorXd noise = Eigen::VectorXd::Zero(N);
   if (N == 0 || !(spacing > 0.0))
     return noise;
-  const unsigned int threads = resolveThreads(num_threads);
-  const RadiusGraph graph = buildRadiusGraph(points, 2.0 * spacing, threads);
-#pragma omp parallel for schedule(dynamic, 1024) num_threads(threads)
-  for (Eigen::Index i = 0; i < N; ++i) {
-    double sum = 0.0;
-    int count = 0;
-    for (std::int64_t e = graph.offsets[i]; e < graph.offsets[i + 1]; ++e) {
-      const double r = unexplainedOffset(points, normals, i, graph.indices[e], graph.squared_distances[e]);
-      sum += r > 0.0 ? r * r : 0.0;
-      ++count;
+  const int threads = static_cast<int>(resolveThreads(num_threads));
+  // Straight from the grid, cell by cell (no stored radius graph, no pass in point order): the
+  // points of a random-order cloud would otherwise be read from memory at nearly every neighbour.
+  // Candidates in ascending point index, so each point's sum runs in the same order as over a
+  // radius-graph row: the same bits as buildRadiusGraph followed by a loop over its rows.
+  const detail::RadiusGrid grid(points, 2.0 * spacing);
+  const double r2 = grid.squaredRadius();
+  const int F = grid.finiteCount();
+  std::vector<double> grid_normals(3 * static_cast<std::size_t>(F));
+  for (int s = 0; s < F; ++s)
+    for (int k = 0; k < 3; ++k)
+      grid_normals[3 * static_cast<std::size_t>(s) + k] = normals(k, grid.pointAt(s));
+  auto normalAt = [&grid_normals](int s) {
+    const double* n = &grid_normals[3 * static_cast<std::size_t>(s)];
+    return Eigen::Vector3d(n[0], n[1], n[2]);
+  };
+  detail::forEachCell(grid, threads, true, [&](detail::CellCandidates& c, int u) {
+    for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
+      c.distances(grid, si);
+      c.within(r2, si);
+      const double* q = grid.xyz(si);
+      const Eigen::Vector3d pi(q[0], q[1], q[2]);
+      const Eigen::Vector3d ni = normalAt(si);
+      double sum = 0.0;
+      int count = 0;
+      for (const int k : c.hits) {
+        const double r = unexplainedOffset(pi, ni, Eigen::Vector3d(c.x[k], c.y[k], c.z[k]), normalAt(c.position[k]),
+                                           c.d2[k]);
+        sum += r > 0.0 ? r * r : 0.0;
+        ++count;
+      }
+      noise(grid.pointAt(si)) = count > 0 ? std::sqrt(sum / count) : 0.0;
     }
-    noise(i) = count > 0 ? std::sqrt(sum / count) : 0.0;
-  }
+  });
   return noise;
 }
 
