@@ -31,7 +31,9 @@ namespace pcl_pbmh {
  *
  * Parameters (see HeatKernelOptions): by default t is chosen from the cloud itself by a
  * kernel-moment test (scale, rotation and translation invariant: scaling the cloud by s scales t
- * by s^2 and every eigenvalue by 1/s^2 exactly), delta = 6 sqrt(t), and pairs across a gap between
+ * by s^2 and every eigenvalue by 1/s^2 exactly), delta between 7 sqrt(t) (quasi-uniform clouds)
+ * and 6 sqrt(t) (random ones) from the sampling error the same test measures
+ * (HeatKernelOptions::cutoff_error_share), and pairs across a gap between
  * nearby sheets are not coupled (SheetCoupling::kNormalConsistent). setOperatorType() selects the
  * paper's comparison operators instead (Belkin's L_P^t, its symmetrisation, graph Laplacians on
  * the delta-ball graph); they use the same t and delta.
