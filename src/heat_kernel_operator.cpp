@@ -53,7 +53,6 @@ median(std::vector<double> v)
   return m;
 }
 
-/// The kNormalConsistent pair rule (see SheetCoupling): symmetric in i and j, bit for bit.
 /// Part of the chord's climb out of the tangent planes that the turning of the normals does not
 /// explain (0 on a smooth sheet, ~ the noise on a noisy one, ~ the gap across two sheets).
 /// Points p_i, p_j, unit normals n_i, n_j, d2 = |p_j - p_i|^2.
@@ -363,10 +362,10 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     }
     double chosen_factor = factors[chosen], chosen_error = moment_error[chosen];
     // Between a failing rung and the first passing one, a smaller passing t is sought by regula
-    // falsi on log(error) against log(t), until a step passes (the error falls as a power of t on irregular
-    // clouds, ~t^-1.3 on random ones): the rule's answer should not depend on the ladder's
-    // resolution, and a cloud whose error at 2.83 h^2 is just above the tolerance would otherwise
-    // get twice the nonzeros of one just below it.
+    // falsi on log(error) against log(t), until a step passes (the error falls as a power of t on
+    // irregular clouds, ~t^-1.3 on random ones): the rule's answer should not depend on the
+    // ladder's resolution, and a cloud whose error at 2.83 h^2 is just above the tolerance would
+    // otherwise get 1.4x the nonzeros of one just below it.
     if (converged && chosen > 0 && options.refinement_steps > 0) {
       double lo = factors[chosen - 1], lo_error = moment_error[chosen - 1];
       for (int step = 0; step < options.refinement_steps; ++step) {
