@@ -31,11 +31,19 @@ namespace {
 /// Share of the moment tolerance that the automatic rule's refinement steps aim at.
 constexpr double kRefinementTarget = 0.97;
 
-/// Fraction of the 2D Gaussian's second moment lost by truncating at r^2 = 4 t u.
+/// Fraction of the 2D Gaussian's second moment kept by truncating at r^2 = 4 t u.
 double
 truncatedSecondMomentFraction(double u)
 {
   return 1.0 - std::exp(-u) * (1.0 + u);
+}
+
+/// Fraction of it cut off, (1 + u) e^-u (as 1 minus the kept fraction, the value the cutoff
+/// correction divides by).
+double
+cutSecondMomentFraction(double u)
+{
+  return 1.0 - truncatedSecondMomentFraction(u);
 }
 
 double
@@ -403,10 +411,10 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     if (options.cutoff_error_share > 0.0 && std::isfinite(chosen_error)) {
       const double allowed = options.cutoff_error_share * chosen_error;
       double u_lo = 0.0, u_hi = c * c / 4.0; // tail(u) = (1 + u) e^-u decreases in u
-      if (1.0 - truncatedSecondMomentFraction(u_hi) < allowed) {
+      if (cutSecondMomentFraction(u_hi) < allowed) {
         for (int it = 0; it < 60; ++it) {
           const double u = 0.5 * (u_lo + u_hi);
-          (1.0 - truncatedSecondMomentFraction(u) <= allowed ? u_hi : u_lo) = u;
+          (cutSecondMomentFraction(u) <= allowed ? u_hi : u_lo) = u;
         }
         cut = std::max(options.smallest_cutoff_factor, 2.0 * std::sqrt(u_hi));
       }

@@ -107,16 +107,16 @@ TEST(PointLaplacian, ScaleLaw)
   // Random sampling too: its t comes from the refinement between two rungs and its cutoff from the
   // measured moment error, which must be as scale free as the ladder.
   for (const Sampling sampling : {Sampling::kFibonacci, Sampling::kRandom}) {
-  const Cloud::Ptr cloud = positions(makeSphere(2000, sampling));
-  const LaplaceOperator a = defaultOperator(cloud);
-  for (double s : {1.0 / 1024.0, 8.0, 4096.0}) {
-    const LaplaceOperator b = defaultOperator(transformed(*cloud, Eigen::Affine3d(Eigen::Scaling(s))));
-    EXPECT_NEAR(b.parameters.t / (s * s), a.parameters.t, 1e-12 * a.parameters.t);
-    const Eigen::VectorXd la = smallestEigenvalues(a, 10), lb = smallestEigenvalues(b, 10);
-    for (int i = 1; i < 10; ++i)
-      EXPECT_NEAR(lb(i) * s * s, la(i), 1e-9 * la(i)) << "s = " << s << ", i = " << i;
-    EXPECT_NEAR(b.parameters.delta / s, a.parameters.delta, 1e-12 * a.parameters.delta);
-  }
+    const Cloud::Ptr cloud = positions(makeSphere(2000, sampling));
+    const LaplaceOperator a = defaultOperator(cloud);
+    for (double s : {1.0 / 1024.0, 8.0, 4096.0}) {
+      const LaplaceOperator b = defaultOperator(transformed(*cloud, Eigen::Affine3d(Eigen::Scaling(s))));
+      EXPECT_NEAR(b.parameters.t / (s * s), a.parameters.t, 1e-12 * a.parameters.t);
+      const Eigen::VectorXd la = smallestEigenvalues(a, 10), lb = smallestEigenvalues(b, 10);
+      for (int i = 1; i < 10; ++i)
+        EXPECT_NEAR(lb(i) * s * s, la(i), 1e-9 * la(i)) << "s = " << s << ", i = " << i;
+      EXPECT_NEAR(b.parameters.delta / s, a.parameters.delta, 1e-12 * a.parameters.delta);
+    }
   }
 }
 
