@@ -12,6 +12,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -221,7 +222,7 @@ estimateSheetNoise(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& norma
     const double* n = &grid_normals[3 * static_cast<std::size_t>(s)];
     return Eigen::Vector3d(n[0], n[1], n[2]);
   };
-  detail::forEachCell(grid, threads, true, [&](detail::CellCandidates& c, int u) {
+  detail::forEachCell(grid, threads, detail::CandidateSet::kAllByPointIndex, [&](detail::CellCandidates& c, int u) {
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       c.distances(grid, si);
       c.within(r2, si);
@@ -653,19 +654,49 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   // Progress: each pass covers half (the fill pass does the same queries plus the weights).
   detail::ParallelProgress count_progress(&progress, F, 0.0, 0.5);
   detail::ParallelProgress fill_progress(&progress, F, 0.5, 1.0);
-  detail::forEachCell(grid, threads, false, [&](detail::CellCandidates& c, int u) {
-    thread_local HeatKernelPairs::Attributes a;
+  // Pass 1, row lengths: each unordered pair is tested once, from its lower sorted position, and
+  // counted for both of its rows (half the distances and pair tests of a pass over all
+  // candidates). Exact because coupled()
+  // is symmetric in the two points bit for bit; the fill pass, which tests every pair from both
+  // sides, checks that the counts match. Counted by sorted position (a pair's partner is near in
+  // that order); a partner's row may belong to a cell another thread is counting, so each cell
+  // adds its partners' counts atomically, once per candidate. Integers: the counts do not depend
+  // on the thread count or the schedule.
+  std::vector<int> row_count(F, 1); // by sorted position; 1 for the diagonal
+  struct CountScratch
+  {
+    HeatKernelPairs::Attributes attributes;
+    std::vector<int> partner; // coupled pairs per candidate, from this cell's queries
+  };
+  detail::forEachCellWithScratch<CountScratch>(grid, threads, detail::CandidateSet::kLaterInGridOrder,
+                                               [&](detail::CellCandidates& c, CountScratch& scratch, int u) {
+    HeatKernelPairs::Attributes& a = scratch.attributes;
+    std::vector<int>& partner = scratch.partner;
     pairs.gather(c, a);
+    partner.assign(static_cast<std::size_t>(c.size()), 0);
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       const int i = grid.pointAt(si);
       c.distances(grid, si);
-      c.within(r2, si);
-      Eigen::Index count = 1;
-      for (const int k : c.hits)
-        count += pairs.coupled(c, a, si, i, k) ? 1 : 0;
-      column_size[i + 1] = count;
+      c.laterWithin(r2, si);
+      int own = 0;
+      for (const int k : c.hits) {
+        if (!pairs.coupled(c, a, si, i, k))
+          continue;
+        ++own;
+        ++partner[k];
+      }
+#pragma omp atomic
+      row_count[si] += own;
     }
+    for (int k = 0; k < c.size(); ++k)
+      if (partner[k] != 0) {
+#pragma omp atomic
+        row_count[c.position[k]] += partner[k];
+      }
   }, &count_progress);
+  for (int s = 0; s < F; ++s)
+    column_size[grid.pointAt(s) + 1] = row_count[s];
+  std::vector<int>().swap(row_count);
   for (Eigen::Index i = 0; i < N; ++i)
     column_size[i + 1] += column_size[i];
   if (column_size[N] > static_cast<Eigen::Index>(std::numeric_limits<int>::max()))
@@ -694,10 +725,14 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     }
   std::vector<char>().swap(in_grid);
 
-  // Candidates come in ascending point index, so each row is written in order, with the diagonal
-  // in its sorted place and the row sum accumulated in ascending column order.
-  detail::forEachCell(grid, threads, true, [&](detail::CellCandidates& c, int u) {
-    thread_local HeatKernelPairs::Attributes a;
+  // Pass 2: candidates come in ascending point index, so each row is written in order, with the
+  // diagonal in its sorted place and the row sum accumulated in ascending column order. A row
+  // whose pairs do not match its count (which would mean the pair rule is not symmetric) is never
+  // written past its end, and is reported below.
+  std::atomic<bool> counts_differ{false};
+  detail::forEachCellWithScratch<HeatKernelPairs::Attributes>(grid, threads, detail::CandidateSet::kAllByPointIndex,
+                                                              [&](detail::CellCandidates& c,
+                                                                  HeatKernelPairs::Attributes& a, int u) {
     pairs.gather(c, a);
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       const int i = grid.pointAt(si);
@@ -705,15 +740,24 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       c.distances(grid, si);
       c.within(r2, si);
       Eigen::Index out = column_size[i];
+      // The last slot is the diagonal's unless it went in earlier: neighbours stop one short.
+      Eigen::Index neighbour_end = column_size[i + 1] - 1;
       Eigen::Index diagonal = -1;
       double sum = 0.0;
+      bool overflow = false;
       for (const int k : c.hits) {
         const double d2 = c.d2[k];
         if (!pairs.coupled(c, a, si, i, k))
           continue;
         const int j = c.index[k];
-        if (diagonal < 0 && j > i)
+        if (diagonal < 0 && j > i) {
           diagonal = out++;
+          ++neighbour_end;
+        }
+        if (out >= neighbour_end) {
+          overflow = true;
+          break;
+        }
         const double w = pairs.weight(a, si, k, area_i, d2);
         inner[out] = j;
         values[out] = -w;
@@ -722,10 +766,17 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       }
       if (diagonal < 0)
         diagonal = out++;
+      if (overflow || out != column_size[i + 1]) {
+        counts_differ.store(true, std::memory_order_relaxed);
+        continue;
+      }
       inner[diagonal] = i;
       values[diagonal] = sum;
     }
   }, &fill_progress);
+  if (counts_differ.load())
+    throw std::logic_error("assembleHeatKernelOperator: the pair rule was not symmetric (row lengths differ between "
+                           "the two passes); please report this cloud");
   if (progress)
     progress(1.0);
   op.mass = areas;
@@ -765,8 +816,9 @@ heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd&
   // thread count or the schedule.
   Eigen::MatrixXd partial = Eigen::MatrixXd::Zero(n, cells);
   detail::ParallelProgress pair_progress(&progress, grid.finiteCount());
-  detail::forEachCell(grid, threads, false, [&](detail::CellCandidates& c, int u) {
-    thread_local HeatKernelPairs::Attributes a;
+  detail::forEachCellWithScratch<HeatKernelPairs::Attributes>(grid, threads, detail::CandidateSet::kAllInGridOrder,
+                                                              [&](detail::CellCandidates& c,
+                                                                  HeatKernelPairs::Attributes& a, int u) {
     pairs.gather(c, a);
     double* acc = partial.col(u).data();
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {

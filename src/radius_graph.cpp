@@ -172,10 +172,20 @@ RadiusGrid::candidateRanges(int u, std::array<std::pair<int, int>, 9>& ranges) c
 }
 
 void
-CellCandidates::gather(const RadiusGrid& grid, int u, bool by_index)
+CellCandidates::gather(const RadiusGrid& grid, int u, CandidateSet set)
 {
   std::array<std::pair<int, int>, 9> ranges;
-  const int nr = grid.candidateRanges(u, ranges);
+  int nr = grid.candidateRanges(u, ranges);
+  if (set == CandidateSet::kLaterInGridOrder) {
+    // The ranges ascend: clip them at the cell's first position and drop the emptied ones.
+    const int first = grid.cellBegin(u);
+    int kept = 0;
+    for (int r = 0; r < nr; ++r)
+      if (ranges[r].second > first)
+        ranges[kept++] = {std::max(ranges[r].first, first), ranges[r].second};
+    nr = kept;
+  }
+  const bool by_index = set == CandidateSet::kAllByPointIndex;
   int m = 0;
   for (int r = 0; r < nr; ++r)
     m += ranges[r].second - ranges[r].first;
@@ -238,7 +248,7 @@ buildRadiusGraph(const Eigen::Matrix3Xd& points, double radius, unsigned int num
   // and copies cost more than the arithmetic), and the result is trivially independent of the
   // thread count and schedule: every row is computed from the same data in the same order.
   // Pass 1: row lengths (the query itself is always a candidate at distance 0: subtract it).
-  detail::forEachCell(grid, threads, false, [&](detail::CellCandidates& c, int u) {
+  detail::forEachCell(grid, threads, detail::CandidateSet::kAllInGridOrder, [&](detail::CellCandidates& c, int u) {
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       c.distances(grid, si);
       graph.offsets[grid.pointAt(si) + 1] = c.countWithin(r2) - 1;
@@ -251,7 +261,7 @@ buildRadiusGraph(const Eigen::Matrix3Xd& points, double radius, unsigned int num
   graph.squared_distances.resize(static_cast<std::size_t>(total));
 
   // Pass 2: fill each row in place; candidates are in ascending point index, so rows are too.
-  detail::forEachCell(grid, threads, true, [&](detail::CellCandidates& c, int u) {
+  detail::forEachCell(grid, threads, detail::CandidateSet::kAllByPointIndex, [&](detail::CellCandidates& c, int u) {
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       c.distances(grid, si);
       c.within(r2, si);

@@ -67,8 +67,19 @@ private:
   std::vector<int> cell_start_; ///< first sorted position of each cell, plus F at the end
 };
 
-/** \brief Per-thread scratch: the candidate neighbours of one cell (all points of the 27 cells
- *  around it) as contiguous arrays, optionally in ascending point index.
+/** \brief Which candidates CellCandidates::gather() collects for a cell, and in which order. */
+enum class CandidateSet
+{
+  kAllInGridOrder,  ///< every point of the 27 cells around the cell, in sorted-position order
+  kAllByPointIndex, ///< the same points in ascending point index (rows come out in column order)
+  /** Only the sorted positions from the cell's first one on, in sorted-position order. With
+   *  laterWithin() every unordered pair within the radius is then seen exactly once, from its
+   *  lower sorted position: half the candidates and half the pair tests of kAllInGridOrder. */
+  kLaterInGridOrder,
+};
+
+/** \brief Per-thread scratch: the candidate neighbours of one cell (the points of the 27 cells
+ *  around it, or the later half of them, see CandidateSet) as contiguous arrays.
  *
  * Why gather: every query point of the cell scans the same candidates, so copying them once into
  * structure-of-arrays form lets the distance loop run over contiguous memory (vectorised), and
@@ -85,8 +96,8 @@ struct CellCandidates
 
   int size() const { return static_cast<int>(index.size()); }
 
-  /** \brief Gather the candidates of cell u (ascending point index if `by_index`, else grid order). */
-  void gather(const RadiusGrid& grid, int u, bool by_index);
+  /** \brief Gather the candidates of cell u (see CandidateSet). */
+  void gather(const RadiusGrid& grid, int u, CandidateSet set);
 
   /** \brief d2[k] = |p_s - p_k|^2 for every candidate k, with the query at sorted position s.
    *  The formula (dx = x_s - x_k, then dx dx + dy dy + dz dz) is symmetric in the two points bit
@@ -130,6 +141,25 @@ struct CellCandidates
     hits.resize(count);
   }
 
+  /** \brief hits = the candidates k within the radius of the query at sorted position s (whose
+   *  distances() were computed last) with a sorted position after s, in candidate order: with
+   *  CandidateSet::kLaterInGridOrder, each unordered pair once. Branch-free, as within(). */
+  void
+  laterWithin(double r2, int s)
+  {
+    const int m = size();
+    hits.resize(m);
+    int* out = hits.data();
+    const double* in = d2.data();
+    const int* pos = position.data();
+    int count = 0;
+    for (int k = 0; k < m; ++k) {
+      out[count] = k;
+      count += (in[k] <= r2) & (pos[k] > s);
+    }
+    hits.resize(count);
+  }
+
   /** \brief Number of candidates within the radius of the query whose distances() were computed
    *  last, the query itself included. */
   int
@@ -144,14 +174,19 @@ struct CellCandidates
   }
 };
 
-/** \brief Run fn(candidates, u) for every occupied cell u, in parallel (dynamic schedule), with
- *  the cell's candidates gathered. fn must only write data owned by the rows of cell u; it must
- *  not throw. The work of every row is the same whatever the thread count.
+/** \brief Run fn(candidates, scratch, u) for every occupied cell u, in parallel (dynamic
+ *  schedule), with the cell's candidates gathered (see CandidateSet). Each thread owns one
+ *  value-initialised Scratch, kept across its cells. Why not thread_local buffers in fn: in a
+ *  shared library an access to one can cost a __tls_get_addr call (3-4 % of the assembly's
+ *  samples when its passes used them). fn must only write data owned by the rows of cell u, or
+ *  write other data atomically; it must not throw. The work of every row is the same whatever
+ *  the thread count.
  * \param[in] progress optional (null: nothing counted): after each cell its number of points is
  *            added and the master thread reports (ParallelProgress, total = finite points) */
-template <typename Fn>
+template <typename Scratch, typename Fn>
 void
-forEachCell(const RadiusGrid& grid, int threads, bool by_index, Fn&& fn, ParallelProgress* progress = nullptr)
+forEachCellWithScratch(const RadiusGrid& grid, int threads, CandidateSet set, Fn&& fn,
+                       ParallelProgress* progress = nullptr)
 {
   const int cells = grid.cellCount();
   if (progress != nullptr && !progress->active())
@@ -159,16 +194,29 @@ forEachCell(const RadiusGrid& grid, int threads, bool by_index, Fn&& fn, Paralle
 #pragma omp parallel num_threads(threads)
   {
     CellCandidates candidates;
+    Scratch scratch{};
 #pragma omp for schedule(dynamic, 4)
     for (int u = 0; u < cells; ++u) {
-      candidates.gather(grid, u, by_index);
-      fn(candidates, u);
+      candidates.gather(grid, u, set);
+      fn(candidates, scratch, u);
       if (progress != nullptr) {
         progress->add(grid.cellEnd(u) - grid.cellBegin(u));
         progress->reportIfMaster();
       }
     }
   }
+}
+
+/** \brief forEachCellWithScratch() without a scratch: fn(candidates, u). */
+template <typename Fn>
+void
+forEachCell(const RadiusGrid& grid, int threads, CandidateSet set, Fn&& fn, ParallelProgress* progress = nullptr)
+{
+  struct NoScratch
+  {
+  };
+  forEachCellWithScratch<NoScratch>(
+      grid, threads, set, [&fn](CellCandidates& candidates, NoScratch&, int u) { fn(candidates, u); }, progress);
 }
 
 } // namespace detail
