@@ -38,6 +38,7 @@
 
 #include <pcl/point_types.h>
 
+#include <sys/mman.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -55,6 +56,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace {
@@ -586,6 +588,39 @@ const std::vector<std::string> kValueKeys = {"nnz_per_row",    "t_over_h2",     
                                              "err_corrected_l123", "err_extrapolated_l123", "area_error",
                                              "xyz_reconstruction_rms", "operator_mib", "valid_cells", "basis_hash"};
 
+/// Seconds to write the first byte of every page of 1 GiB of fresh anonymous memory (huge pages
+/// advised, as the operator's arrays are), with the stages' thread count. Why in the header: on a
+/// virtual machine whose host backs guest memory lazily this first touch, not the zeroing, is the
+/// cost (measured 0.9-1.8 s per GiB here, 0.04 s once the same memory was recently used), and it
+/// is paid by every stage's first use of memory, e.g. ~3.5 GB of S at a million random points.
+double
+freshMemorySecondsPerGiB(int threads)
+{
+  const std::size_t bytes = std::size_t(1) << 30;
+  void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (p == MAP_FAILED)
+    return -1.0;
+#ifdef MADV_HUGEPAGE
+  madvise(p, bytes, MADV_HUGEPAGE);
+#endif
+  char* c = static_cast<char*>(p);
+  const auto t0 = std::chrono::steady_clock::now();
+  // std::thread, not OpenMP: the stages run in forked children, and libgomp's thread pool does
+  // not survive a fork (a child's first parallel region would hang).
+  std::vector<std::thread> workers;
+  const std::size_t pages = bytes / 4096;
+  for (int t = 0; t < threads; ++t)
+    workers.emplace_back([=] {
+      for (std::size_t page = pages * t / threads; page < pages * (t + 1) / threads; ++page)
+        c[page * 4096] = 1;
+    });
+  for (auto& w : workers)
+    w.join();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  munmap(p, bytes);
+  return seconds;
+}
+
 void
 printUsage()
 {
@@ -721,6 +756,9 @@ main(int argc, char** argv)
               dirty.empty() ? "" : " (with local changes)");
   std::printf("# BLAS: %s, OPENBLAS_NUM_THREADS=%s\n", blas.c_str(),
               std::getenv("OPENBLAS_NUM_THREADS") ? std::getenv("OPENBLAS_NUM_THREADS") : "unset");
+  std::printf("# fresh memory: %.2f s to first touch 1 GiB with %d threads (page backing; paid on every "
+              "stage's first use of memory)\n",
+              freshMemorySecondsPerGiB(threads), threads);
   std::printf("# bases: %d, extrapolation: %s, factorization: %s, method: %s (block size %s), heat time: %s, "
               "cutoff: %s\n",
               o.bases, o.extrapolate ? "on" : "off",
