@@ -128,36 +128,15 @@ struct CellCandidates
   void
   within(double r2, int s)
   {
-    const int m = size();
-    hits.resize(m);
-    int* out = hits.data();
-    const double* in = d2.data();
-    const int* pos = position.data();
-    int count = 0;
-    for (int k = 0; k < m; ++k) {
-      out[count] = k;
-      count += (in[k] <= r2) & (pos[k] != s);
-    }
-    hits.resize(count);
+    collectHits(r2, [s](int p) { return p != s; });
   }
 
-  /** \brief hits = the candidates k within the radius of the query at sorted position s (whose
-   *  distances() were computed last) with a sorted position after s, in candidate order: with
-   *  CandidateSet::kLaterInGridOrder, each unordered pair once. Branch-free, as within(). */
+  /** \brief As within(), but only the candidates with a sorted position after s: with
+   *  CandidateSet::kLaterInGridOrder, each unordered pair once. */
   void
   laterWithin(double r2, int s)
   {
-    const int m = size();
-    hits.resize(m);
-    int* out = hits.data();
-    const double* in = d2.data();
-    const int* pos = position.data();
-    int count = 0;
-    for (int k = 0; k < m; ++k) {
-      out[count] = k;
-      count += (in[k] <= r2) & (pos[k] > s);
-    }
-    hits.resize(count);
+    collectHits(r2, [s](int p) { return p > s; });
   }
 
   /** \brief Number of candidates within the radius of the query whose distances() were computed
@@ -171,6 +150,25 @@ struct CellCandidates
     for (int k = 0; k < m; ++k)
       count += in[k] <= r2 ? 1 : 0;
     return count;
+  }
+
+private:
+  /// hits = the candidates within r2 whose sorted position passes `keep`, compacted branch-free.
+  template <typename PositionTest>
+  void
+  collectHits(double r2, PositionTest keep)
+  {
+    const int m = size();
+    hits.resize(m);
+    int* out = hits.data();
+    const double* in = d2.data();
+    const int* pos = position.data();
+    int count = 0;
+    for (int k = 0; k < m; ++k) {
+      out[count] = k;
+      count += (in[k] <= r2) & keep(pos[k]);
+    }
+    hits.resize(count);
   }
 };
 
