@@ -656,12 +656,11 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   detail::ParallelProgress fill_progress(&progress, F, 0.5, 1.0);
   // Pass 1, row lengths: each unordered pair is tested once, from its lower sorted position, and
   // counted for both of its rows (half the distances and pair tests of a pass over all
-  // candidates). Exact because coupled()
-  // is symmetric in the two points bit for bit; the fill pass, which tests every pair from both
-  // sides, checks that the counts match. Counted by sorted position (a pair's partner is near in
-  // that order); a partner's row may belong to a cell another thread is counting, so each cell
-  // adds its partners' counts atomically, once per candidate. Integers: the counts do not depend
-  // on the thread count or the schedule.
+  // candidates). Exact because coupled() is symmetric in the two points bit for bit; the fill
+  // pass, which tests every pair from both sides, checks that the counts match. Counted by sorted
+  // position (a pair's partner is near in that order); a partner's row may belong to a cell
+  // another thread is counting, so each cell adds its partners' counts atomically, once per
+  // candidate. Integers: the counts do not depend on the thread count or the schedule.
   std::vector<int> row_count(F, 1); // by sorted position; 1 for the diagonal
   struct CountScratch
   {
