@@ -86,6 +86,13 @@ unexplainedOffset(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normal
   return unexplainedOffset(points.col(i), normals.col(i), points.col(j), normals.col(j), d2);
 }
 
+/// The sheet rule's allowance for normal-estimation error: sin(2 degrees) of the chord.
+inline double
+sheetSlack()
+{
+  return std::sin(2.0 * M_PI / 180.0);
+}
+
 /// The kNormalConsistent pair rule (see SheetCoupling): symmetric in i and j, bit for bit.
 struct SheetTest
 {
@@ -93,7 +100,7 @@ struct SheetTest
   const Eigen::Matrix3Xd& normals;
   const Eigen::VectorXd& noise;
   bool enabled;
-  double slack = std::sin(2.0 * M_PI / 180.0); // normal-estimation error allowance
+  double slack = sheetSlack();
 
   bool
   operator()(Eigen::Index i, Eigen::Index j, double d2) const
@@ -471,7 +478,7 @@ public:
                   const Eigen::VectorXd& areas, const Eigen::VectorXd& heat_time_scale,
                   const OperatorParameters& parameters, SheetCoupling coupling)
     : sheet_(coupling == SheetCoupling::kNormalConsistent)
-    , coupled_{points, normals, sheet_noise, sheet_}
+    , slack_(sheetSlack())
     , has_noise_(sheet_ && sheet_noise.size() > 0)
     , local_(heat_time_scale.size() > 0)
     , grid_(validated(points, normals, sheet_noise, areas, heat_time_scale, parameters, sheet_),
@@ -510,8 +517,8 @@ public:
     // implies SheetTest's inequality. The offset computed here may differ from SheetTest's by the
     // rounding of two 3-term dot products (< 4 eps |n|_1 |d| each); the margin covers twice that,
     // so the shortcut never accepts a pair SheetTest rejects. Pairs it does not accept are decided
-    // by SheetTest itself. On smooth clouds nearly every pair takes the shortcut (no normal-turning
-    // terms: one sqrt, no cross product, no random access to the point-ordered arrays).
+    // by SheetTest's formula itself (see coupled()). On smooth clouds nearly every pair takes the
+    // shortcut (no normal-turning terms: one sqrt, no cross product).
     margin_ = 8.0 * std::numeric_limits<double>::epsilon() * normal_l1;
   }
 
@@ -555,11 +562,11 @@ public:
     }
   }
 
-  /// Whether the query at sorted position si (point i) and candidate k (within the grid radius, not
-  /// the query itself, distances() computed for si) are coupled: within the pair's cutoff (delta,
-  /// or delta sqrt((rho_i + rho_j) / 2) with a local heat time) and exactly SheetTest's decision.
+  /// Whether the query at sorted position si and candidate k (within the grid radius, not the
+  /// query itself, distances() computed for si) are coupled: within the pair's cutoff (delta, or
+  /// delta sqrt((rho_i + rho_j) / 2) with a local heat time) and exactly SheetTest's decision.
   bool
-  coupled(const detail::CellCandidates& c, const Attributes& a, int si, int i, int k) const
+  coupled(const detail::CellCandidates& c, const Attributes& a, int si, int k) const
   {
     if (local_ && c.d2[k] > delta2_ * (0.5 * (g_rho_[si] + a.rho[k])))
       return false;
@@ -573,9 +580,13 @@ public:
     const double oj = std::abs(a.nx[k] * dx + a.ny[k] * dy + a.nz[k] * dz);
     const double root = std::sqrt(d2);
     const double allowance = has_noise_ ? 3.0 * std::max(g_noise_[si], a.noise[k]) : 0.0;
-    if (std::max(oi, oj) + margin_ * root <= root * coupled_.slack + allowance)
+    if (std::max(oi, oj) + margin_ * root <= root * slack_ + allowance)
       return true;
-    return coupled_(i, c.index[k], d2);
+    // SheetTest's own formula on the grid-ordered copies: the same numbers, so the same decision,
+    // without reading the point-ordered arrays at random (noisy clouds send many pairs here).
+    const Eigen::Vector3d pi(q[0], q[1], q[2]), pj(c.x[k], c.y[k], c.z[k]);
+    const Eigen::Vector3d n_i(ni[0], ni[1], ni[2]), n_j(a.nx[k], a.ny[k], a.nz[k]);
+    return unexplainedOffset(pi, n_i, pj, n_j, d2) <= root * slack_ + allowance;
   }
 
   /// w_ij = -S_ij for a coupled pair; A_i A_j is commutative in IEEE arithmetic, so S_ij and S_ji
@@ -620,7 +631,7 @@ private:
   }
 
   bool sheet_;
-  SheetTest coupled_;
+  double slack_;
   bool has_noise_;
   bool local_;
   detail::RadiusGrid grid_;
@@ -674,12 +685,11 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     pairs.gather(c, a);
     partner.assign(static_cast<std::size_t>(c.size()), 0);
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
-      const int i = grid.pointAt(si);
       c.distances(grid, si);
       c.laterWithin(r2, si);
       int own = 0;
       for (const int k : c.hits) {
-        if (!pairs.coupled(c, a, si, i, k))
+        if (!pairs.coupled(c, a, si, k))
           continue;
         ++own;
         ++partner[k];
@@ -746,7 +756,7 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       bool overflow = false;
       for (const int k : c.hits) {
         const double d2 = c.d2[k];
-        if (!pairs.coupled(c, a, si, i, k))
+        if (!pairs.coupled(c, a, si, k))
           continue;
         const int j = c.index[k];
         if (diagonal < 0 && j > i) {
@@ -828,7 +838,7 @@ heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd&
       c.within(r2, si);
       for (const int k : c.hits) {
         const double d2 = c.d2[k];
-        if (c.index[k] <= i || !pairs.coupled(c, a, si, i, k))
+        if (c.index[k] <= i || !pairs.coupled(c, a, si, k))
           continue;
         const double w = pairs.weight(a, si, k, area_i, d2);
         const double* hj = rows.col(c.position[k]).data();
