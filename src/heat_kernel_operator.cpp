@@ -79,13 +79,6 @@ unexplainedOffset(const Eigen::Vector3d& pi, const Eigen::Vector3d& ni, const Ei
   return offset - std::sqrt(d2) * sin_half;
 }
 
-inline double
-unexplainedOffset(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals, Eigen::Index i, Eigen::Index j,
-                  double d2)
-{
-  return unexplainedOffset(points.col(i), normals.col(i), points.col(j), normals.col(j), d2);
-}
-
 /// The sheet rule's allowance for normal-estimation error: sin(2 degrees) of the chord.
 inline double
 sheetSlack()
@@ -93,7 +86,25 @@ sheetSlack()
   return std::sin(2.0 * M_PI / 180.0);
 }
 
-/// The kNormalConsistent pair rule (see SheetCoupling): symmetric in i and j, bit for bit.
+/// The sheet rule's allowance for measurement noise, from the two points' sheet noise (0 without).
+inline double
+sheetNoiseAllowance(double noise_i, double noise_j)
+{
+  return 3.0 * std::max(noise_i, noise_j);
+}
+
+/// The kNormalConsistent decision for one pair (see SheetCoupling): points p_i, p_j, unit normals
+/// n_i, n_j, d2 = |p_j - p_i|^2, allowance from sheetNoiseAllowance(), slack = sheetSlack().
+/// Symmetric in i and j, bit for bit. The one definition that both the parameter selection
+/// (SheetTest) and the assembly (HeatKernelPairs::coupled) decide with.
+inline bool
+sheetCoupled(const Eigen::Vector3d& pi, const Eigen::Vector3d& ni, const Eigen::Vector3d& pj,
+             const Eigen::Vector3d& nj, double d2, double allowance, double slack)
+{
+  return unexplainedOffset(pi, ni, pj, nj, d2) <= std::sqrt(d2) * slack + allowance;
+}
+
+/// The kNormalConsistent pair rule on point-indexed arrays.
 struct SheetTest
 {
   const Eigen::Matrix3Xd& points;
@@ -107,8 +118,8 @@ struct SheetTest
   {
     if (!enabled)
       return true;
-    const double allowance = noise.size() > 0 ? 3.0 * std::max(noise(i), noise(j)) : 0.0;
-    return unexplainedOffset(points, normals, i, j, d2) <= std::sqrt(d2) * slack + allowance;
+    const double allowance = noise.size() > 0 ? sheetNoiseAllowance(noise(i), noise(j)) : 0.0;
+    return sheetCoupled(points.col(i), normals.col(i), points.col(j), normals.col(j), d2, allowance, slack);
   }
 };
 
@@ -579,14 +590,15 @@ public:
     const double oi = std::abs(ni[0] * dx + ni[1] * dy + ni[2] * dz);
     const double oj = std::abs(a.nx[k] * dx + a.ny[k] * dy + a.nz[k] * dz);
     const double root = std::sqrt(d2);
-    const double allowance = has_noise_ ? 3.0 * std::max(g_noise_[si], a.noise[k]) : 0.0;
+    const double allowance = has_noise_ ? sheetNoiseAllowance(g_noise_[si], a.noise[k]) : 0.0;
     if (std::max(oi, oj) + margin_ * root <= root * slack_ + allowance)
       return true;
-    // SheetTest's own formula on the grid-ordered copies: the same numbers, so the same decision,
-    // without reading the point-ordered arrays at random (noisy clouds send many pairs here).
-    const Eigen::Vector3d pi(q[0], q[1], q[2]), pj(c.x[k], c.y[k], c.z[k]);
-    const Eigen::Vector3d n_i(ni[0], ni[1], ni[2]), n_j(a.nx[k], a.ny[k], a.nz[k]);
-    return unexplainedOffset(pi, n_i, pj, n_j, d2) <= root * slack_ + allowance;
+    // The rule itself on the grid-ordered copies: the same numbers as SheetTest's, so the same
+    // decision, without reading the point-ordered arrays at random (noisy clouds send many pairs
+    // here).
+    return sheetCoupled(Eigen::Vector3d(q[0], q[1], q[2]), Eigen::Vector3d(ni[0], ni[1], ni[2]),
+                        Eigen::Vector3d(c.x[k], c.y[k], c.z[k]), Eigen::Vector3d(a.nx[k], a.ny[k], a.nz[k]), d2,
+                        allowance, slack_);
   }
 
   /// w_ij = -S_ij for a coupled pair; A_i A_j is commutative in IEEE arithmetic, so S_ij and S_ji
