@@ -229,7 +229,7 @@ estimateSheetNoise(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& norma
   // points of a random-order cloud would otherwise be read from memory at nearly every neighbour.
   // Candidates in ascending point index, so each point's sum runs in the same order as over a
   // radius-graph row: the same bits as buildRadiusGraph followed by a loop over its rows.
-  const detail::RadiusGrid grid(points, 2.0 * spacing);
+  const detail::RadiusGrid grid(points, 2.0 * spacing, threads);
   const double r2 = grid.squaredRadius();
   const int F = grid.finiteCount();
   std::vector<double> grid_normals(3 * static_cast<std::size_t>(F));
@@ -302,44 +302,69 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       return local ? 0.5 * (heat_time_scale(i) + heat_time_scale(j)) : 1.0;
     };
     const Eigen::Index samples = std::min<Eigen::Index>(N, std::max(1, options.moment_samples));
-    pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
-    buildCentredTree(points, tree);
+    // Samples: deterministic stride over the whole index range. Their neighbourhoods are found
+    // once, out to the widest pair of the widest rung: every later candidate (the refinement's
+    // lie between two rungs) is narrower, and the loop below cuts each at its own c sqrt(t).
+    std::vector<int> sample_index(static_cast<std::size_t>(samples));
+    std::vector<double> sample_reach(static_cast<std::size_t>(samples));
+    const double widest_rung = *std::max_element(factors.begin(), factors.end());
+    for (Eigen::Index s = 0; s < samples; ++s) {
+      const Eigen::Index i = (s * N) / samples;
+      const double rho = local ? 0.5 * (heat_time_scale(i) + rho_max) : 1.0;
+      sample_index[static_cast<std::size_t>(s)] = static_cast<int>(i);
+      sample_reach[static_cast<std::size_t>(s)] = c * std::sqrt(widest_rung * h2 * rho) * (1.0 + 1e-6) + 1e-6 * spacing;
+    }
+    const std::vector<std::vector<int>> near =
+        detail::pointsNearQueries(points, sample_index, sample_reach, static_cast<int>(resolveThreads(0)));
     const double m0_expected = 1.0 - std::exp(-c * c / 4.0);
     // 90th percentile over the samples of the moment error of each candidate factor (t = f h^2),
-    // measured with the kernel truncated at c sqrt(t). Samples: deterministic stride over the
-    // whole index range.
+    // measured with the kernel truncated at c sqrt(t).
     auto momentErrors = [&](const std::vector<double>& candidates) {
       const std::size_t count = candidates.size();
-      const double widest = *std::max_element(candidates.begin(), candidates.end());
-      // NaN marks a sample whose kernel is cut by a boundary at that t (excluded, see below).
-      std::vector<std::vector<double>> errors(count, std::vector<double>(samples, 0.0));
+      // NaN marks a sample whose kernel is cut by a boundary at that t, or a non-finite sample
+      // (neither votes, see below).
+      std::vector<std::vector<double>> errors(
+          count, std::vector<double>(samples, std::numeric_limits<double>::quiet_NaN()));
 #pragma omp parallel num_threads(resolveThreads(0))
       {
-        pcl::Indices nn;
-        std::vector<float> nn_d2;
+        // Per coupled neighbour, what does not depend on the candidate t (computed once, not once
+        // per candidate): squared distance, tangent offset, area, pair factor.
+        std::vector<double> pair_d2, pair_area, pair_factor;
+        std::vector<Eigen::Vector3d> pair_dt;
 #pragma omp for schedule(dynamic, 16)
         for (Eigen::Index s = 0; s < samples; ++s) {
-          const Eigen::Index i = (s * N) / samples;
-          // The search reaches the widest pair of the widest candidate.
-          const double rho = local ? 0.5 * (heat_time_scale(i) + rho_max) : 1.0;
-          tree.radiusSearch(static_cast<int>(i), c * std::sqrt(widest * h2 * rho) * (1.0 + 1e-6) + 1e-6 * spacing,
-                            nn, nn_d2);
+          const Eigen::Index i = sample_index[static_cast<std::size_t>(s)];
+          if (!points.col(i).allFinite())
+            continue;
           const Eigen::Vector3d n = normals.col(i);
           const Eigen::Matrix3d tangent = Eigen::Matrix3d::Identity() - n * n.transpose();
           const SheetTest coupled{points, normals, sheet_noise, options.coupling == SheetCoupling::kNormalConsistent};
+          pair_d2.clear();
+          pair_area.clear();
+          pair_factor.clear();
+          pair_dt.clear();
+          for (const int j : near[static_cast<std::size_t>(s)]) {
+            const Eigen::Vector3d d = points.col(j) - points.col(i);
+            const double d2 = d.squaredNorm();
+            if (!coupled(i, j, d2))
+              continue;
+            pair_d2.push_back(d2);
+            pair_area.push_back(areas(j));
+            pair_factor.push_back(pairFactor(i, j));
+            pair_dt.push_back(tangent * d);
+          }
           for (std::size_t k = 0; k < count; ++k) {
             const double t = candidates[k] * h2 * (local ? heat_time_scale(i) : 1.0); // at point i
             double m0 = 0.0;
             Eigen::Vector3d m1 = Eigen::Vector3d::Zero();
             Eigen::Matrix3d m2 = Eigen::Matrix3d::Zero();
-            for (std::size_t q = 0; q < nn.size(); ++q) {
-              const Eigen::Vector3d d = points.col(nn[q]) - points.col(i);
-              const double d2 = d.squaredNorm();
-              const double t_pair = candidates[k] * h2 * pairFactor(i, nn[q]);
-              if (d2 > c * c * t_pair || !coupled(i, nn[q], d2))
+            for (std::size_t q = 0; q < pair_d2.size(); ++q) {
+              const double d2 = pair_d2[q];
+              const double t_pair = candidates[k] * h2 * pair_factor[q];
+              if (d2 > c * c * t_pair)
                 continue;
-              const double g = areas(nn[q]) * std::exp(-d2 / (4.0 * t_pair)) / (4.0 * M_PI * t_pair);
-              const Eigen::Vector3d dt = tangent * d;
+              const double g = pair_area[q] * std::exp(-d2 / (4.0 * t_pair)) / (4.0 * M_PI * t_pair);
+              const Eigen::Vector3d& dt = pair_dt[q];
               m0 += g;
               m1 += g * dt;
               m2 += g * (dt * dt.transpose());
@@ -487,13 +512,13 @@ class HeatKernelPairs
 public:
   HeatKernelPairs(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals, const Eigen::VectorXd& sheet_noise,
                   const Eigen::VectorXd& areas, const Eigen::VectorXd& heat_time_scale,
-                  const OperatorParameters& parameters, SheetCoupling coupling)
+                  const OperatorParameters& parameters, SheetCoupling coupling, int threads)
     : sheet_(coupling == SheetCoupling::kNormalConsistent)
     , slack_(sheetSlack())
     , has_noise_(sheet_ && sheet_noise.size() > 0)
     , local_(heat_time_scale.size() > 0)
     , grid_(validated(points, normals, sheet_noise, areas, heat_time_scale, parameters, sheet_),
-            parameters.delta * (local_ ? std::sqrt(heat_time_scale.maxCoeff()) : 1.0))
+            parameters.delta * (local_ ? std::sqrt(heat_time_scale.maxCoeff()) : 1.0), threads)
   {
     const double t = parameters.t;
     t_ = t;
@@ -664,8 +689,9 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   // the same grid queries), without storing the radius graph first. The graph (int + double per
   // edge) would double the peak: ~24 instead of ~12 bytes per nonzero, i.e. ~10 GB instead of
   // ~5 GB for a million uniformly random points (435 nonzeros per row).
-  const HeatKernelPairs pairs(points, normals, sheet_noise, areas, heat_time_scale, parameters, coupling); // validates
   const int threads = static_cast<int>(resolveThreads(num_threads));
+  const HeatKernelPairs pairs(points, normals, sheet_noise, areas, heat_time_scale, parameters, coupling,
+                              threads); // validates
   const detail::RadiusGrid& grid = pairs.grid();
   const double r2 = pairs.squaredRadius();
   const int F = grid.finiteCount();
@@ -818,10 +844,11 @@ heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd&
                          SheetCoupling coupling, const Eigen::MatrixXd& H,
                          unsigned int num_threads, const ProgressCallback& progress)
 {
-  const HeatKernelPairs pairs(points, normals, sheet_noise, areas, heat_time_scale, parameters, coupling); // validates
+  const int threads = static_cast<int>(resolveThreads(num_threads));
+  const HeatKernelPairs pairs(points, normals, sheet_noise, areas, heat_time_scale, parameters, coupling,
+                              threads); // validates
   if (H.rows() != points.cols())
     throw std::invalid_argument("heatKernelQuadraticForms: H must have one row per point");
-  const int threads = static_cast<int>(resolveThreads(num_threads));
   const detail::RadiusGrid& grid = pairs.grid();
   const double r2 = pairs.squaredRadius();
   const Eigen::Index n = H.cols();

@@ -15,6 +15,7 @@
 #include <stdexcept>
 #include <string>
 #include <tuple>
+#include <unordered_map>
 #include <vector>
 
 namespace pcl_pbmh {
@@ -78,11 +79,51 @@ makeAxisMap(double lo, double hi, double radius)
   return m;
 }
 
+/// std::sort of v by operator< (a strict total order: the result is unique), in parallel: one
+/// slice per thread, then pairwise merges. Same result for any thread count.
+template <typename T>
+void
+parallelSort(std::vector<T>& v, int threads)
+{
+  const std::size_t n = v.size();
+  const std::size_t parts = std::min<std::size_t>(static_cast<std::size_t>(std::max(threads, 1)), n / 4096 + 1);
+  if (parts <= 1) {
+    std::sort(v.begin(), v.end());
+    return;
+  }
+  std::vector<std::size_t> bound(parts + 1);
+  for (std::size_t p = 0; p <= parts; ++p)
+    bound[p] = n * p / parts;
+#pragma omp parallel for num_threads(static_cast<int>(parts)) schedule(static, 1)
+  for (std::ptrdiff_t p = 0; p < static_cast<std::ptrdiff_t>(parts); ++p)
+    std::sort(v.begin() + static_cast<std::ptrdiff_t>(bound[p]), v.begin() + static_cast<std::ptrdiff_t>(bound[p + 1]));
+  for (std::size_t width = 1; width < parts; width *= 2)
+    for (std::size_t p = 0; p + width < parts; p += 2 * width)
+      std::inplace_merge(v.begin() + static_cast<std::ptrdiff_t>(bound[p]),
+                         v.begin() + static_cast<std::ptrdiff_t>(bound[p + width]),
+                         v.begin() + static_cast<std::ptrdiff_t>(bound[std::min(p + 2 * width, parts)]));
+}
+
+/// std::partition_point(first, last, pred) found by galloping from first: 2 log2(d) tests for an
+/// answer d places on, instead of log2(last - first). pred must be true on a prefix only.
+template <typename It, typename Pred>
+It
+gallopPartitionPoint(It first, It last, Pred pred)
+{
+  std::ptrdiff_t step = 1;
+  // Invariant: pred holds for every element before first.
+  while (step <= last - first && pred(*(first + (step - 1)))) {
+    first += step;
+    step *= 2;
+  }
+  return std::partition_point(first, first + std::min<std::ptrdiff_t>(step - 1, last - first), pred);
+}
+
 } // namespace
 
 namespace detail {
 
-RadiusGrid::RadiusGrid(const Eigen::Matrix3Xd& points, double radius)
+RadiusGrid::RadiusGrid(const Eigen::Matrix3Xd& points, double radius, int threads)
 {
   // radius^2 must be finite too: with r^2 = inf the test d2 <= r^2 would accept overflowed
   // distances (inf), i.e. every pair, which is not what a caller of a finite radius means.
@@ -94,52 +135,97 @@ RadiusGrid::RadiusGrid(const Eigen::Matrix3Xd& points, double radius)
   n_ = static_cast<int>(points.cols());
   radius_ = radius;
   r2_ = radius * radius;
+  threads = std::max(threads, 1);
 
-  // Bounding box of the finite points.
-  std::array<double, 3> lo, hi;
-  lo.fill(std::numeric_limits<double>::infinity());
-  hi.fill(-std::numeric_limits<double>::infinity());
-  std::vector<char> finite(n_, 0);
+  // Bounding box of the finite points (min and max are exact: any thread count, same box).
+  const double inf = std::numeric_limits<double>::infinity();
+  double lo0 = inf, lo1 = inf, lo2 = inf, hi0 = -inf, hi1 = -inf, hi2 = -inf;
   int finite_count = 0;
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(min : lo0, lo1, lo2) \
+    reduction(max : hi0, hi1, hi2) reduction(+ : finite_count)
   for (int i = 0; i < n_; ++i) {
-    const auto p = points.col(i);
-    if (!(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2])))
+    const double x = points(0, i), y = points(1, i), z = points(2, i);
+    if (!(std::isfinite(x) && std::isfinite(y) && std::isfinite(z)))
       continue;
-    finite[i] = 1;
     ++finite_count;
-    for (int k = 0; k < 3; ++k) {
-      lo[k] = std::min(lo[k], p[k]);
-      hi[k] = std::max(hi[k], p[k]);
-    }
+    lo0 = std::min(lo0, x);
+    lo1 = std::min(lo1, y);
+    lo2 = std::min(lo2, z);
+    hi0 = std::max(hi0, x);
+    hi1 = std::max(hi1, y);
+    hi2 = std::max(hi2, z);
   }
   cell_start_.assign(1, 0);
   if (finite_count == 0)
     return;
 
-  const std::array<AxisMap, 3> maps = {makeAxisMap(lo[0], hi[0], radius), makeAxisMap(lo[1], hi[1], radius),
-                                       makeAxisMap(lo[2], hi[2], radius)};
+  const std::array<AxisMap, 3> maps = {makeAxisMap(lo0, hi0, radius), makeAxisMap(lo1, hi1, radius),
+                                       makeAxisMap(lo2, hi2, radius)};
 
-  // All finite points sorted by (cell, index): a total order, so everything below is deterministic.
-  std::vector<GridEntry> sorted;
-  sorted.reserve(finite_count);
-  for (int i = 0; i < n_; ++i) {
-    if (!finite[i])
-      continue;
-    const auto p = points.col(i);
-    sorted.push_back(GridEntry{maps[0].cell(p[0]), maps[1].cell(p[1]), maps[2].cell(p[2]), i});
+  // All finite points sorted by (cell, index): a total order, so everything below is deterministic
+  // and independent of the thread count. Cell coordinates below 2^21 (every cloud short of ~10^6
+  // radii across) are packed into one 64-bit key: sorting (key, index) pairs of 16 bytes is about
+  // twice as fast as comparing coordinate tuples of 32-byte entries, and it runs on the threads.
+  constexpr std::int64_t kPackedLimit = std::int64_t(1) << 21;
+  const bool packed = maps[0].cell(hi0) < kPackedLimit && maps[1].cell(hi1) < kPackedLimit &&
+                      maps[2].cell(hi2) < kPackedLimit;
+  std::vector<GridEntry> sorted(static_cast<std::size_t>(finite_count));
+  {
+    std::vector<int> finite_index;
+    finite_index.reserve(static_cast<std::size_t>(finite_count));
+    for (int i = 0; i < n_; ++i)
+      if (std::isfinite(points(0, i)) && std::isfinite(points(1, i)) && std::isfinite(points(2, i)))
+        finite_index.push_back(i);
+    if (packed) {
+      struct Key
+      {
+        std::uint64_t cell;
+        int index;
+        bool
+        operator<(const Key& o) const
+        {
+          return cell < o.cell || (cell == o.cell && index < o.index);
+        }
+      };
+      std::vector<Key> keys(static_cast<std::size_t>(finite_count));
+#pragma omp parallel for num_threads(threads) schedule(static)
+      for (int t = 0; t < finite_count; ++t) {
+        const int i = finite_index[t];
+        const auto c = [&](int k) { return static_cast<std::uint64_t>(maps[k].cell(points(k, i))); };
+        keys[t] = Key{(c(0) << 42) | (c(1) << 21) | c(2), i};
+      }
+      parallelSort(keys, threads);
+      constexpr std::uint64_t mask = (std::uint64_t(1) << 21) - 1;
+#pragma omp parallel for num_threads(threads) schedule(static)
+      for (int t = 0; t < finite_count; ++t) {
+        const std::uint64_t k = keys[t].cell;
+        sorted[t] = GridEntry{static_cast<std::int64_t>(k >> 42), static_cast<std::int64_t>((k >> 21) & mask),
+                              static_cast<std::int64_t>(k & mask), keys[t].index};
+      }
+    }
+    else {
+#pragma omp parallel for num_threads(threads) schedule(static)
+      for (int t = 0; t < finite_count; ++t) {
+        const int i = finite_index[t];
+        sorted[t] = GridEntry{maps[0].cell(points(0, i)), maps[1].cell(points(1, i)), maps[2].cell(points(2, i)), i};
+      }
+      std::sort(sorted.begin(), sorted.end(), [](const GridEntry& a, const GridEntry& b) {
+        return std::tie(a.cx, a.cy, a.cz, a.index) < std::tie(b.cx, b.cy, b.cz, b.index);
+      });
+    }
   }
-  std::sort(sorted.begin(), sorted.end(), [](const GridEntry& a, const GridEntry& b) {
-    return std::tie(a.cx, a.cy, a.cz, a.index) < std::tie(b.cx, b.cy, b.cz, b.index);
-  });
   // Coordinates in grid order, so that the inner loops read memory contiguously.
   sorted_xyz_.resize(3 * static_cast<std::size_t>(finite_count));
   sorted_index_.resize(finite_count);
-  cell_start_.clear();
+#pragma omp parallel for num_threads(threads) schedule(static)
   for (int s = 0; s < finite_count; ++s) {
     const int j = sorted[s].index;
     sorted_index_[s] = j;
     for (int k = 0; k < 3; ++k)
       sorted_xyz_[3 * static_cast<std::size_t>(s) + k] = points(k, j);
+  }
+  cell_start_.clear();
+  for (int s = 0; s < finite_count; ++s) {
     if (s == 0 || cellLess(sorted[s - 1], sorted[s].cx, sorted[s].cy, sorted[s].cz)) {
       cells_.push_back(Cell{sorted[s].cx, sorted[s].cy, sorted[s].cz});
       cell_start_.push_back(s);
@@ -149,24 +235,35 @@ RadiusGrid::RadiusGrid(const Eigen::Matrix3Xd& points, double radius)
 }
 
 int
-RadiusGrid::candidateRanges(int u, std::array<std::pair<int, int>, 9>& ranges) const
+RadiusGrid::candidateRanges(int u, std::array<std::pair<int, int>, 9>& ranges, ColumnHint* hint) const
 {
   const Cell& cu = cells_[u];
   const auto less = [](const Cell& e, std::int64_t cx, std::int64_t cy, std::int64_t cz) {
     return std::tie(e.cx, e.cy, e.cz) < std::tie(cx, cy, cz);
   };
-  int nr = 0;
+  // Cells ascend in (cx, cy, cz), so the key (cx + dx, cy + dy, cz - 1) of each column only grows
+  // with u: a hint from an earlier cell is a valid start for every column's search.
+  const bool hinted = hint != nullptr && hint->grid == this && hint->cell >= 0 && hint->cell < u;
+  const auto begin = cells_.begin(), end = cells_.end();
+  int nr = 0, column = 0;
   for (std::int64_t dx = -1; dx <= 1; ++dx) {
-    for (std::int64_t dy = -1; dy <= 1; ++dy) {
+    for (std::int64_t dy = -1; dy <= 1; ++dy, ++column) {
       const std::int64_t cx = cu.cx + dx, cy = cu.cy + dy;
       // Cells (cx, cy, cz-1 .. cz+1) are contiguous in the sorted order: one range each.
-      const auto first = std::lower_bound(cells_.begin(), cells_.end(), 0,
-                                          [&](const Cell& e, int) { return less(e, cx, cy, cu.cz - 1); });
-      const auto last = std::lower_bound(first, cells_.end(), 0,
-                                         [&](const Cell& e, int) { return less(e, cx, cy, cu.cz + 2); });
+      const auto before_first = [&](const Cell& e) { return less(e, cx, cy, cu.cz - 1); };
+      const auto before_last = [&](const Cell& e) { return less(e, cx, cy, cu.cz + 2); };
+      const auto first = hinted ? gallopPartitionPoint(begin + hint->first[column], end, before_first)
+                                : std::partition_point(begin, end, before_first);
+      const auto last = gallopPartitionPoint(first, end, before_last);
+      if (hint != nullptr)
+        hint->first[column] = static_cast<int>(first - begin);
       if (first != last)
-        ranges[nr++] = {cell_start_[first - cells_.begin()], cell_start_[last - cells_.begin()]};
+        ranges[nr++] = {cell_start_[first - begin], cell_start_[last - begin]};
     }
+  }
+  if (hint != nullptr) {
+    hint->grid = this;
+    hint->cell = u;
   }
   return nr;
 }
@@ -175,7 +272,7 @@ void
 CellCandidates::gather(const RadiusGrid& grid, int u, CandidateSet set)
 {
   std::array<std::pair<int, int>, 9> ranges;
-  int nr = grid.candidateRanges(u, ranges);
+  int nr = grid.candidateRanges(u, ranges, &hint);
   if (set == CandidateSet::kLaterInGridOrder) {
     // The ranges ascend: clip them at the cell's first position and drop the emptied ones.
     const int first = grid.cellBegin(u);
@@ -223,14 +320,150 @@ CellCandidates::gather(const RadiusGrid& grid, int u, CandidateSet set)
   }
 }
 
+namespace {
+
+struct CellKey
+{
+  std::int64_t cx, cy, cz;
+  bool
+  operator==(const CellKey& o) const
+  {
+    return cx == o.cx && cy == o.cy && cz == o.cz;
+  }
+};
+
+struct CellKeyHash
+{
+  std::size_t
+  operator()(const CellKey& k) const
+  {
+    // Cell coordinates stay below 2^32 + 1 (AxisMap): mix them with odd multipliers.
+    std::uint64_t h = static_cast<std::uint64_t>(k.cx) * 0x9E3779B97F4A7C15ull;
+    h ^= static_cast<std::uint64_t>(k.cy) * 0xC2B2AE3D27D4EB4Full + (h >> 29);
+    h ^= static_cast<std::uint64_t>(k.cz) * 0x165667B19E3779F9ull + (h >> 32);
+    return static_cast<std::size_t>(h);
+  }
+};
+
+inline bool
+finiteColumn(const Eigen::Matrix3Xd& points, Eigen::Index i)
+{
+  return std::isfinite(points(0, i)) && std::isfinite(points(1, i)) && std::isfinite(points(2, i));
+}
+
+} // namespace
+
+std::vector<std::vector<int>>
+pointsNearQueries(const Eigen::Matrix3Xd& points, const std::vector<int>& queries, const std::vector<double>& radii,
+                  int threads)
+{
+  if (radii.size() != queries.size())
+    throw std::invalid_argument("pcl_pbmh::pointsNearQueries: one radius per query is needed");
+  const Eigen::Index n = points.cols();
+  std::vector<std::vector<int>> result(queries.size());
+  // Bounds of the finite queries, widened by the largest radius (clamped: no infinite bound).
+  std::array<double, 3> lo, hi;
+  lo.fill(std::numeric_limits<double>::infinity());
+  hi.fill(-std::numeric_limits<double>::infinity());
+  double widest = 0.0;
+  for (std::size_t q = 0; q < queries.size(); ++q) {
+    const int i = queries[q];
+    if (i < 0 || i >= n)
+      throw std::invalid_argument("pcl_pbmh::pointsNearQueries: query index out of range");
+    if (!(radii[q] > 0.0) || !std::isfinite(radii[q] * radii[q]))
+      throw std::invalid_argument("pcl_pbmh::pointsNearQueries: every radius must be positive with a finite square");
+    if (!finiteColumn(points, i))
+      continue;
+    widest = std::max(widest, radii[q]);
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], points(k, i));
+      hi[k] = std::max(hi[k], points(k, i));
+    }
+  }
+  if (!(widest > 0.0))
+    return result; // no finite query
+  const double big = std::numeric_limits<double>::max();
+  for (int k = 0; k < 3; ++k) {
+    lo[k] = std::max(lo[k] - widest, -big);
+    hi[k] = std::min(hi[k] + widest, big);
+  }
+  const std::array<AxisMap, 3> maps = {makeAxisMap(lo[0], hi[0], widest), makeAxisMap(lo[1], hi[1], widest),
+                                       makeAxisMap(lo[2], hi[2], widest)};
+  const auto cellOf = [&maps, &points](Eigen::Index i) {
+    return CellKey{maps[0].cell(points(0, i)), maps[1].cell(points(1, i)), maps[2].cell(points(2, i))};
+  };
+
+  // One bucket per cell within one cell of a query: every point within a radius of a query lies
+  // there (cell side >= widest radius, see AxisMap).
+  std::unordered_map<CellKey, int, CellKeyHash> slot_of;
+  slot_of.reserve(27 * queries.size());
+  for (const int i : queries) {
+    if (!finiteColumn(points, i))
+      continue;
+    const CellKey c = cellOf(i);
+    for (std::int64_t dx = -1; dx <= 1; ++dx)
+      for (std::int64_t dy = -1; dy <= 1; ++dy)
+        for (std::int64_t dz = -1; dz <= 1; ++dz)
+          slot_of.emplace(CellKey{c.cx + dx, c.cy + dy, c.cz + dz}, static_cast<int>(slot_of.size()));
+  }
+  std::vector<std::vector<int>> bucket(slot_of.size());
+  for (Eigen::Index j = 0; j < n; ++j) {
+    bool inside = true; // false for a non-finite coordinate too
+    for (int k = 0; k < 3; ++k)
+      inside = inside && points(k, j) >= lo[k] && points(k, j) <= hi[k];
+    if (!inside)
+      continue;
+    const auto it = slot_of.find(cellOf(j));
+    if (it != slot_of.end())
+      bucket[static_cast<std::size_t>(it->second)].push_back(static_cast<int>(j));
+  }
+
+  const auto& slots = slot_of; // read-only from here on: shared by the threads
+  const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(queries.size());
+#pragma omp parallel num_threads(std::max(threads, 1))
+  {
+    std::vector<std::pair<double, int>> hits;
+#pragma omp for schedule(dynamic, 8)
+    for (std::ptrdiff_t q = 0; q < count; ++q) {
+      const int i = queries[static_cast<std::size_t>(q)];
+      if (!finiteColumn(points, i))
+        continue;
+      const double r2 = radii[static_cast<std::size_t>(q)] * radii[static_cast<std::size_t>(q)];
+      const CellKey c = cellOf(i);
+      hits.clear();
+      for (std::int64_t dx = -1; dx <= 1; ++dx)
+        for (std::int64_t dy = -1; dy <= 1; ++dy)
+          for (std::int64_t dz = -1; dz <= 1; ++dz)
+            for (const int j : bucket[static_cast<std::size_t>(slots.at(CellKey{c.cx + dx, c.cy + dy, c.cz + dz}))]) {
+              const double d2 = (points.col(j) - points.col(i)).squaredNorm();
+              if (d2 <= r2)
+                hits.emplace_back(d2, j);
+            }
+      std::sort(hits.begin(), hits.end(), [&points](const std::pair<double, int>& a, const std::pair<double, int>& b) {
+        if (a.first != b.first)
+          return a.first < b.first;
+        for (int k = 0; k < 3; ++k)
+          if (points(k, a.second) != points(k, b.second))
+            return points(k, a.second) < points(k, b.second);
+        return a.second < b.second;
+      });
+      std::vector<int>& out = result[static_cast<std::size_t>(q)];
+      out.reserve(hits.size());
+      for (const auto& h : hits)
+        out.push_back(h.second);
+    }
+  }
+  return result;
+}
+
 } // namespace detail
 
 RadiusGraph
 buildRadiusGraph(const Eigen::Matrix3Xd& points, double radius, unsigned int num_threads)
 {
-  const detail::RadiusGrid grid(points, radius); // validates radius and size
-  const int n = grid.size();
   const int threads = num_threads == 0 ? omp_get_max_threads() : static_cast<int>(num_threads);
+  const detail::RadiusGrid grid(points, radius, threads); // validates radius and size
+  const int n = grid.size();
   const double r2 = grid.squaredRadius();
 
   RadiusGraph graph;

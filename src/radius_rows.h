@@ -29,8 +29,9 @@ public:
   /** \brief Build the grid.
    * \param[in] points 3 x N coordinates (non-finite columns are left out)
    * \param[in] radius ball radius, > 0 with a finite square
+   * \param[in] threads threads for the build (the grid is the same for any count)
    * \throws std::invalid_argument for a bad radius or N >= INT_MAX */
-  RadiusGrid(const Eigen::Matrix3Xd& points, double radius);
+  RadiusGrid(const Eigen::Matrix3Xd& points, double radius, int threads = 1);
 
   double radius() const { return radius_; }
   double squaredRadius() const { return r2_; }
@@ -49,10 +50,22 @@ public:
   const std::vector<int>& sortedIndex() const { return sorted_index_; }
   /// x, y, z of sorted position s (the input coordinates, copied).
   const double* xyz(int s) const { return &sorted_xyz_[3 * static_cast<std::size_t>(s)]; }
+  /** \brief Where the 9 column searches of candidateRanges() ended for an earlier cell: the
+   *  searches for a later cell of the same grid start there (see candidateRanges()). */
+  struct ColumnHint
+  {
+    const RadiusGrid* grid = nullptr;
+    int cell = -1;
+    std::array<int, 9> first{};
+  };
+
   /** \brief The sorted-position ranges covering the 27 cells around cell u: at most 9 ranges
    *  (one per (dx, dy) column: the three z-cells of a column are contiguous), ascending and
-   *  disjoint. Returns the number of ranges. */
-  int candidateRanges(int u, std::array<std::pair<int, int>, 9>& ranges) const;
+   *  disjoint. Returns the number of ranges.
+   * \param[in,out] hint optional: when it holds an earlier cell of this grid, every column's
+   *  search gallops forward from where that cell's ended (the column keys only grow with the
+   *  cell), a few steps instead of a binary search over all cells; it is then updated. */
+  int candidateRanges(int u, std::array<std::pair<int, int>, 9>& ranges, ColumnHint* hint = nullptr) const;
 
 private:
   struct Cell
@@ -93,6 +106,7 @@ struct CellCandidates
   std::vector<double> d2; ///< squared distances to the current query (see distances())
   std::vector<std::uint64_t> keys; ///< sort scratch
   std::vector<int> hits;           ///< see within()
+  RadiusGrid::ColumnHint hint;     ///< the last gathered cell's column searches
 
   int size() const { return static_cast<int>(index.size()); }
 
@@ -216,6 +230,26 @@ forEachCell(const RadiusGrid& grid, int threads, CandidateSet set, Fn&& fn, Para
   forEachCellWithScratch<NoScratch>(
       grid, threads, set, [&fn](CellCandidates& candidates, NoScratch&, int u) { fn(candidates, u); }, progress);
 }
+
+/** \brief The points within a radius of each of a few query points: one pass over the cloud into
+ *  a grid that covers the queries only.
+ *
+ * Why not a kd-tree or a RadiusGrid over all N points: the heat-time selection asks this for
+ * ~2,000 sample points of clouds of up to millions, and indexing all N points (a FLANN kd-tree
+ * build: 0.3-0.4 s on one thread at 1M points) costs far more than dropping each point into the
+ * grid cell of the queries near it (one hash lookup per point).
+ * \param[in] points 3 x N coordinates; non-finite columns are never returned
+ * \param[in] queries column indices in [0, N); a non-finite query gets an empty list
+ * \param[in] radii one radius per query, > 0 with a finite square
+ * \param[in] threads threads for the per-query scan
+ * \return per query q, every column j with (p_j - p_q).squaredNorm() <= radii[q]^2 (q itself
+ *         included), ordered by that squared distance, then x, y, z, then index: an order of the
+ *         geometry, so a sum over a list does not depend on the point order (except among exact
+ *         duplicates)
+ * \throws std::invalid_argument for mismatched sizes, an index out of range or a bad radius */
+std::vector<std::vector<int>>
+pointsNearQueries(const Eigen::Matrix3Xd& points, const std::vector<int>& queries, const std::vector<double>& radii,
+                  int threads);
 
 } // namespace detail
 } // namespace pcl_pbmh

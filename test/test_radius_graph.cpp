@@ -1,15 +1,20 @@
 /*
  * Tests for pcl_pbmh::buildRadiusGraph: exact against brute force, bitwise symmetric, independent
- * of the thread count, NaN points isolated, bad radius rejected.
+ * of the thread count, NaN points isolated, bad radius rejected. Also the internal
+ * detail::pointsNearQueries (src/radius_rows.h): exact, in a geometric order, bad input rejected.
  */
 #include <pcl_pbmh/radius_graph.h>
+
+#include "radius_rows.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstring>
 #include <limits>
 #include <random>
+#include <tuple>
 #include <stdexcept>
 #include <vector>
 
@@ -195,6 +200,119 @@ TEST(RadiusGraph, RejectsBadRadius)
   // Sanity: the valid call on coincident points gives the complete graph.
   const RadiusGraph g = pcl_pbmh::buildRadiusGraph(p, 1e-300);
   EXPECT_EQ(g.edgeCount(), 12);
+}
+
+/// Brute-force pointsNearQueries: every finite j with (p_j - p_q).squaredNorm() <= r^2, as a set.
+std::vector<int>
+nearBruteForce(const Eigen::Matrix3Xd& p, int q, double r)
+{
+  std::vector<int> out;
+  if (!p.col(q).allFinite())
+    return out;
+  for (int j = 0; j < p.cols(); ++j)
+    if (p.col(j).allFinite() && (p.col(j) - p.col(q)).squaredNorm() <= r * r)
+      out.push_back(j);
+  return out;
+}
+
+void
+expectNearMatchesBruteForce(const Eigen::Matrix3Xd& p, const std::vector<int>& queries,
+                            const std::vector<double>& radii)
+{
+  const auto near = pcl_pbmh::detail::pointsNearQueries(p, queries, radii, 2);
+  ASSERT_EQ(near.size(), queries.size());
+  for (std::size_t q = 0; q < queries.size(); ++q) {
+    SCOPED_TRACE(q);
+    std::vector<int> got = near[q];
+    // Ordered by squared distance, then x, y, z, then index.
+    for (std::size_t k = 1; k < got.size(); ++k) {
+      const auto key = [&](int j) {
+        return std::make_tuple((p.col(j) - p.col(queries[q])).squaredNorm(), p(0, j), p(1, j), p(2, j), j);
+      };
+      EXPECT_LT(key(got[k - 1]), key(got[k]));
+    }
+    std::sort(got.begin(), got.end());
+    EXPECT_EQ(got, nearBruteForce(p, queries[q], radii[q]));
+  }
+}
+
+TEST(PointsNearQueries, MatchesBruteForceWithNaNAndDuplicates)
+{
+  const Eigen::Matrix3Xd p = randomCloud(3000, 1.0, 0.05, 11);
+  std::vector<int> queries;
+  std::vector<double> radii;
+  for (int i = 0; i < 3000; i += 37) {
+    queries.push_back(i);
+    radii.push_back(0.02 + 0.2 * (i % 5) / 4.0); // several radii: the grid follows the widest
+  }
+  queries.push_back(queries.front()); // a repeated query gets its own, equal list
+  radii.push_back(radii.front());
+  expectNearMatchesBruteForce(p, queries, radii);
+}
+
+TEST(PointsNearQueries, OrderIsGeometricNotByIndex)
+{
+  // A lattice has many exactly equal distances: the lists, as coordinates, must not depend on
+  // the point order (duplicates included: they carry equal coordinates).
+  Eigen::Matrix3Xd p(3, 1000);
+  for (int i = 0; i < 1000; ++i)
+    p.col(i) = Eigen::Vector3d(i % 10, (i / 10) % 10, i / 100) * 0.1;
+  p.col(999) = p.col(555);
+  std::vector<int> perm(1000);
+  for (int i = 0; i < 1000; ++i)
+    perm[i] = (i * 389) % 1000; // 389 is coprime to 1000: a permutation
+  Eigen::Matrix3Xd q(3, 1000);
+  for (int i = 0; i < 1000; ++i)
+    q.col(perm[i]) = p.col(i);
+  std::vector<int> queries_p, queries_q;
+  for (int i = 0; i < 1000; i += 13) {
+    queries_p.push_back(i);
+    queries_q.push_back(perm[i]);
+  }
+  const std::vector<double> radii(queries_p.size(), 0.25);
+  const auto near_p = pcl_pbmh::detail::pointsNearQueries(p, queries_p, radii, 1);
+  const auto near_q = pcl_pbmh::detail::pointsNearQueries(q, queries_q, radii, 2);
+  for (std::size_t k = 0; k < queries_p.size(); ++k) {
+    ASSERT_EQ(near_p[k].size(), near_q[k].size());
+    EXPECT_GE(near_p[k].size(), 8u); // a corner of the lattice has the fewest
+    for (std::size_t m = 0; m < near_p[k].size(); ++m)
+      EXPECT_EQ(p.col(near_p[k][m]), q.col(near_q[k][m])) << k << " " << m;
+  }
+  expectNearMatchesBruteForce(p, queries_p, radii);
+}
+
+TEST(PointsNearQueries, HugeExtentAndFarFromOrigin)
+{
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> k(0, 7);
+  Eigen::Matrix3Xd p(3, 300);
+  for (int i = 0; i < 300; ++i) {
+    if (i % 3 == 2)
+      p.col(i) = Eigen::Vector3d(1e15 + 0.125 * k(rng), 1e15 + 0.125 * k(rng), 1e15);
+    else
+      p.col(i) = Eigen::Vector3d((i % 3 ? 1.0 : -1.0) * (1e300 + 1e298 * k(rng)), 1e298 * k(rng), 0.0);
+  }
+  std::vector<int> queries;
+  for (int i = 0; i < 300; i += 7)
+    queries.push_back(i);
+  for (double radius : {1e-3, 0.2, 100.0, 1e150}) {
+    SCOPED_TRACE(radius);
+    expectNearMatchesBruteForce(p, queries, std::vector<double>(queries.size(), radius));
+  }
+}
+
+TEST(PointsNearQueries, RejectsBadInput)
+{
+  const Eigen::Matrix3Xd p = Eigen::Matrix3Xd::Zero(3, 4);
+  using pcl_pbmh::detail::pointsNearQueries;
+  EXPECT_THROW(pointsNearQueries(p, {0, 1}, {1.0}, 1), std::invalid_argument);
+  EXPECT_THROW(pointsNearQueries(p, {4}, {1.0}, 1), std::invalid_argument);
+  EXPECT_THROW(pointsNearQueries(p, {-1}, {1.0}, 1), std::invalid_argument);
+  for (double r : {0.0, -1.0, 1e300, std::numeric_limits<double>::quiet_NaN()})
+    EXPECT_THROW(pointsNearQueries(p, {0}, {r}, 1), std::invalid_argument) << r;
+  EXPECT_TRUE(pointsNearQueries(p, {}, {}, 1).empty());
+  // Coincident points: every one is within any positive radius.
+  EXPECT_EQ(pointsNearQueries(p, {2}, {1e-300}, 1)[0], (std::vector<int>{0, 1, 2, 3}));
 }
 
 } // namespace
