@@ -288,6 +288,9 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     break;
   }
   case ParameterRule::kAutomatic: {
+    if (!(spacing > 0.0) || !std::isfinite(h2))
+      throw std::invalid_argument("selectHeatKernelParameters: the automatic rule needs a positive spacing h with a "
+                                  "finite square, got " + std::to_string(spacing));
     const int ladder = 5;
     std::vector<double> factors(ladder);
     for (int k = 0; k < ladder; ++k)

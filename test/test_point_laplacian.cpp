@@ -207,6 +207,49 @@ TEST(PointLaplacian, AutomaticRuleAdaptsToSampling)
   EXPECT_TRUE(quasi.getHeatTimeSelection().converged);
 }
 
+// Non-finite points sampled by the automatic rule do not vote (they have no kernel): a quarter of
+// the samples NaN must not turn a cloud that passes at the first rung into one that never passes
+// (as voting them with error 1 did). A spacing that is not positive is an error, not a search
+// with radius 0.
+TEST(PointLaplacian, AutomaticRuleIgnoresNonFiniteSamplesAndRejectsABadSpacing)
+{
+  const ShapeSample sphere = makeSphere(4000, Sampling::kFibonacci);
+  // 4,500 columns, NaN at every 9th: with 2,000 samples at i = s * 4500 / 2000, that is every
+  // 4th sample.
+  const Eigen::Index N = 4500;
+  Eigen::Matrix3Xd points(3, N), normals(3, N);
+  Eigen::VectorXd areas(N);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (Eigen::Index i = 0, next = 0; i < N; ++i) {
+    if (i % 9 == 0) {
+      points.col(i).setConstant(nan);
+      normals.col(i).setConstant(nan);
+      areas(i) = nan;
+      continue;
+    }
+    const auto& p = sphere.cloud[static_cast<std::size_t>(next++)];
+    points.col(i) = Eigen::Vector3d(p.x, p.y, p.z);
+    normals.col(i) = points.col(i).normalized();
+    areas(i) = 4.0 * M_PI / 4000.0;
+  }
+  const double h = std::sqrt(4.0 * M_PI / 4000.0);
+  HeatKernelOptions options;
+  ASSERT_EQ(options.rule, ParameterRule::kAutomatic);
+  OperatorParameters parameters;
+  HeatTimeSelection selection;
+  selectHeatKernelParameters(points, normals, Eigen::VectorXd(), areas, Eigen::VectorXd(), h, 0.0, options,
+                             parameters, &selection);
+  EXPECT_TRUE(selection.converged);
+  EXPECT_EQ(selection.chosen_factor, 1.0);
+  EXPECT_LT(selection.moment_error[0], options.moment_tolerance);
+  EXPECT_DOUBLE_EQ(parameters.t, h * h);
+  for (double bad : {0.0, -h, nan, 1e200})
+    EXPECT_THROW(selectHeatKernelParameters(points, normals, Eigen::VectorXd(), areas, Eigen::VectorXd(), bad, 0.0,
+                                            options, parameters, &selection),
+                 std::invalid_argument)
+        << bad;
+}
+
 // Between the last failing rung of the ladder and the first passing one, the rule looks for a
 // smaller passing t; the cutoff then follows the moment error at that t: 7 sqrt(t) on quasi-uniform
 // clouds, at least 6 sqrt(t) on clouds that pass, with the truncated tail of the second moment

@@ -148,8 +148,12 @@ estimateSheetNoise(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& norma
  * the smallest t whose 90th-percentile error is within `moment_tolerance` wins. A high percentile,
  * not the median, so that the sparsest tenth of a non-uniform cloud is resolved too. Points whose
  * kernel is cut by a boundary (kernel centroid displaced by more than 0.3 sqrt(t) in the tangent
- * plane; a half-plane displaces it by 1.13 sqrt(t)) do not vote: no t would fix them. Scale, rotation and translation
- * invariant: everything is measured in units of h.
+ * plane; a half-plane displaces it by 1.13 sqrt(t)) do not vote: no t would fix them, and neither
+ * do non-finite samples. The samples are a fixed stride through the point indices; each one's
+ * neighbourhood is collected once (one pass over the cloud, no index over all N points) and summed
+ * in a geometric order (distance, then coordinates). Scale, rotation and translation invariant:
+ * everything is measured in units of h.
+ * \throws std::invalid_argument for the automatic rule without a positive spacing (finite square)
  */
 void
 selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
