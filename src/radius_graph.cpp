@@ -137,17 +137,20 @@ RadiusGrid::RadiusGrid(const Eigen::Matrix3Xd& points, double radius, int thread
   r2_ = radius * radius;
   threads = std::max(threads, 1);
 
-  // Bounding box of the finite points (min and max are exact: any thread count, same box).
+  // The finite points, and their bounding box (min and max are exact: any thread count, same box).
+  std::vector<int> finite_index;
+  finite_index.reserve(static_cast<std::size_t>(n_));
+  for (int i = 0; i < n_; ++i)
+    if (points.col(i).allFinite())
+      finite_index.push_back(i);
+  const int finite_count = static_cast<int>(finite_index.size());
   const double inf = std::numeric_limits<double>::infinity();
   double lo0 = inf, lo1 = inf, lo2 = inf, hi0 = -inf, hi1 = -inf, hi2 = -inf;
-  int finite_count = 0;
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(min : lo0, lo1, lo2) \
-    reduction(max : hi0, hi1, hi2) reduction(+ : finite_count)
-  for (int i = 0; i < n_; ++i) {
+    reduction(max : hi0, hi1, hi2)
+  for (int t = 0; t < finite_count; ++t) {
+    const int i = finite_index[t];
     const double x = points(0, i), y = points(1, i), z = points(2, i);
-    if (!(std::isfinite(x) && std::isfinite(y) && std::isfinite(z)))
-      continue;
-    ++finite_count;
     lo0 = std::min(lo0, x);
     lo1 = std::min(lo1, y);
     lo2 = std::min(lo2, z);
@@ -171,11 +174,6 @@ RadiusGrid::RadiusGrid(const Eigen::Matrix3Xd& points, double radius, int thread
                       maps[2].cell(hi2) < kPackedLimit;
   std::vector<GridEntry> sorted(static_cast<std::size_t>(finite_count));
   {
-    std::vector<int> finite_index;
-    finite_index.reserve(static_cast<std::size_t>(finite_count));
-    for (int i = 0; i < n_; ++i)
-      if (std::isfinite(points(0, i)) && std::isfinite(points(1, i)) && std::isfinite(points(2, i)))
-        finite_index.push_back(i);
     if (packed) {
       struct Key
       {
@@ -345,12 +343,6 @@ struct CellKeyHash
   }
 };
 
-inline bool
-finiteColumn(const Eigen::Matrix3Xd& points, Eigen::Index i)
-{
-  return std::isfinite(points(0, i)) && std::isfinite(points(1, i)) && std::isfinite(points(2, i));
-}
-
 } // namespace
 
 std::vector<std::vector<int>>
@@ -372,7 +364,7 @@ pointsNearQueries(const Eigen::Matrix3Xd& points, const std::vector<int>& querie
       throw std::invalid_argument("pcl_pbmh::pointsNearQueries: query index out of range");
     if (!(radii[q] > 0.0) || !std::isfinite(radii[q] * radii[q]))
       throw std::invalid_argument("pcl_pbmh::pointsNearQueries: every radius must be positive with a finite square");
-    if (!finiteColumn(points, i))
+    if (!points.col(i).allFinite())
       continue;
     widest = std::max(widest, radii[q]);
     for (int k = 0; k < 3; ++k) {
@@ -398,7 +390,7 @@ pointsNearQueries(const Eigen::Matrix3Xd& points, const std::vector<int>& querie
   std::unordered_map<CellKey, int, CellKeyHash> slot_of;
   slot_of.reserve(27 * queries.size());
   for (const int i : queries) {
-    if (!finiteColumn(points, i))
+    if (!points.col(i).allFinite())
       continue;
     const CellKey c = cellOf(i);
     for (std::int64_t dx = -1; dx <= 1; ++dx)
@@ -426,7 +418,7 @@ pointsNearQueries(const Eigen::Matrix3Xd& points, const std::vector<int>& querie
 #pragma omp for schedule(dynamic, 8)
     for (std::ptrdiff_t q = 0; q < count; ++q) {
       const int i = queries[static_cast<std::size_t>(q)];
-      if (!finiteColumn(points, i))
+      if (!points.col(i).allFinite())
         continue;
       const double r2 = radii[static_cast<std::size_t>(q)] * radii[static_cast<std::size_t>(q)];
       const CellKey c = cellOf(i);
