@@ -28,6 +28,11 @@ struct GridEntry
 {
   std::int64_t cx, cy, cz;
   int index;
+  bool
+  operator<(const GridEntry& o) const
+  {
+    return std::tie(cx, cy, cz, index) < std::tie(o.cx, o.cy, o.cz, o.index);
+  }
 };
 
 inline bool
@@ -168,49 +173,45 @@ RadiusGrid::RadiusGrid(const Eigen::Matrix3Xd& points, double radius, int thread
   // All finite points sorted by (cell, index): a total order, so everything below is deterministic
   // and independent of the thread count. Cell coordinates below 2^21 (every cloud short of ~10^6
   // radii across) are packed into one 64-bit key: sorting (key, index) pairs of 16 bytes is about
-  // twice as fast as comparing coordinate tuples of 32-byte entries, and it runs on the threads.
+  // twice as fast as comparing coordinate tuples of 32-byte entries. Either sort runs on the threads.
   constexpr std::int64_t kPackedLimit = std::int64_t(1) << 21;
   const bool packed = maps[0].cell(hi0) < kPackedLimit && maps[1].cell(hi1) < kPackedLimit &&
                       maps[2].cell(hi2) < kPackedLimit;
   std::vector<GridEntry> sorted(static_cast<std::size_t>(finite_count));
-  {
-    if (packed) {
-      struct Key
+  if (packed) {
+    struct Key
+    {
+      std::uint64_t cell;
+      int index;
+      bool
+      operator<(const Key& o) const
       {
-        std::uint64_t cell;
-        int index;
-        bool
-        operator<(const Key& o) const
-        {
-          return cell < o.cell || (cell == o.cell && index < o.index);
-        }
-      };
-      std::vector<Key> keys(static_cast<std::size_t>(finite_count));
-#pragma omp parallel for num_threads(threads) schedule(static)
-      for (int t = 0; t < finite_count; ++t) {
-        const int i = finite_index[t];
-        const auto c = [&](int k) { return static_cast<std::uint64_t>(maps[k].cell(points(k, i))); };
-        keys[t] = Key{(c(0) << 42) | (c(1) << 21) | c(2), i};
+        return cell < o.cell || (cell == o.cell && index < o.index);
       }
-      parallelSort(keys, threads);
-      constexpr std::uint64_t mask = (std::uint64_t(1) << 21) - 1;
+    };
+    std::vector<Key> keys(static_cast<std::size_t>(finite_count));
 #pragma omp parallel for num_threads(threads) schedule(static)
-      for (int t = 0; t < finite_count; ++t) {
-        const std::uint64_t k = keys[t].cell;
-        sorted[t] = GridEntry{static_cast<std::int64_t>(k >> 42), static_cast<std::int64_t>((k >> 21) & mask),
-                              static_cast<std::int64_t>(k & mask), keys[t].index};
-      }
+    for (int t = 0; t < finite_count; ++t) {
+      const int i = finite_index[t];
+      const auto c = [&](int k) { return static_cast<std::uint64_t>(maps[k].cell(points(k, i))); };
+      keys[t] = Key{(c(0) << 42) | (c(1) << 21) | c(2), i};
     }
-    else {
+    parallelSort(keys, threads);
+    constexpr std::uint64_t mask = (std::uint64_t(1) << 21) - 1;
 #pragma omp parallel for num_threads(threads) schedule(static)
-      for (int t = 0; t < finite_count; ++t) {
-        const int i = finite_index[t];
-        sorted[t] = GridEntry{maps[0].cell(points(0, i)), maps[1].cell(points(1, i)), maps[2].cell(points(2, i)), i};
-      }
-      std::sort(sorted.begin(), sorted.end(), [](const GridEntry& a, const GridEntry& b) {
-        return std::tie(a.cx, a.cy, a.cz, a.index) < std::tie(b.cx, b.cy, b.cz, b.index);
-      });
+    for (int t = 0; t < finite_count; ++t) {
+      const std::uint64_t k = keys[t].cell;
+      sorted[t] = GridEntry{static_cast<std::int64_t>(k >> 42), static_cast<std::int64_t>((k >> 21) & mask),
+                            static_cast<std::int64_t>(k & mask), keys[t].index};
     }
+  }
+  else {
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int t = 0; t < finite_count; ++t) {
+      const int i = finite_index[t];
+      sorted[t] = GridEntry{maps[0].cell(points(0, i)), maps[1].cell(points(1, i)), maps[2].cell(points(2, i)), i};
+    }
+    parallelSort(sorted, threads);
   }
   // Coordinates in grid order, so that the inner loops read memory contiguously.
   sorted_xyz_.resize(3 * static_cast<std::size_t>(finite_count));
