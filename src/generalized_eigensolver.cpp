@@ -28,6 +28,7 @@
 #include <system_error>
 #include <vector>
 
+#include <omp.h>
 #include <unistd.h>
 
 namespace pcl_pbmh {
@@ -41,6 +42,17 @@ using SparseMatrix = Eigen::SparseMatrix<double>;
 /// lower triangle than an int matrix, only while the factorisation runs.
 using FactorMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, SuiteSparse_long>;
 using Clock = std::chrono::steady_clock;
+
+/// Frees a sparse matrix's arrays now. Why not `matrix = SparseMatrixType()`: Eigen 3.4 assigns an
+/// empty matrix by resizing, which keeps the allocated inner and value arrays (measured: the
+/// sparsified lower triangle and its 64-bit copy K stayed allocated through the whole LOBPCG,
+/// 0.37 GB of the 4.1 GB heap peak at 250,000 random points).
+template <typename SparseMatrixType>
+void
+releaseStorage(SparseMatrixType& matrix)
+{
+  SparseMatrixType().swap(matrix);
+}
 
 double
 secondsSince(Clock::time_point start)
@@ -138,23 +150,6 @@ public:
   virtual std::vector<Eigen::Index> eliminationOrder() const = 0;
 };
 
-/// Bytes of CHOLMOD's solve workspace (an N x slab block beside the caller's blocks) that
-/// CholmodFactor::solve keeps to: right-hand sides go in slabs of at most
-/// solveSlabColumns(N) columns. Wide slabs read the factor fewer times (250,000 points, the
-/// LOBPCG's sparsified factor: 99 columns in one call 1.50-1.66 s, in two calls of 50 2.07-2.57 s);
-/// at a million points a 100-column workspace is 0.8 GB, and 50-column slabs kept the LOBPCG's
-/// peak 0.4 GB lower (11,165 instead of 11,565 MiB, under the 12 GB target). 400 MB gives whole
-/// blocks of 125 columns up to ~400,000 rows and 50-column slabs at a million.
-constexpr double kSolveWorkspaceBytes = 400e6;
-
-/// Right-hand sides per CHOLMOD solve call for N rows: the workspace budget above, at least 16
-/// (the block Lanczos's blocks, 8-16 columns, always go in one call).
-Eigen::Index
-solveSlabColumns(Eigen::Index rows)
-{
-  return std::max<Eigen::Index>(16, static_cast<Eigen::Index>(kSolveWorkspaceBytes / (8.0 * static_cast<double>(rows))));
-}
-
 /// The numeric stage's name as reported: its size from the analysis, so that a long wait is
 /// explained (e.g. "eigen factorisation (1.2e+12 flops, 2.91 GB factor)").
 std::string
@@ -213,37 +208,57 @@ public:
   {
     x = solver_.solve(b);
   }
-  /// Many right-hand sides through cholmod_l_solve2, writing straight into x and keeping CHOLMOD's
-  /// workspace block between calls: cholmod_solve (Eigen's wrapper) allocates the solution and the
-  /// workspace afresh for every call and copies the solution out, and at a million points those
-  /// N x b blocks are hundreds of MB each, so every solve paid for page faults on fresh memory
-  /// (measured: a quarter of the LOBPCG's time at 250,000 points went to the kernel) and held two
-  /// more blocks at its peak. Same arithmetic, same bits.
-  ///
-  /// The right-hand sides go in slabs of solveSlabColumns(N) columns, so that CHOLMOD's workspace
-  /// stays within kSolveWorkspaceBytes.
+  /// Many right-hand sides in one pass over the supernodal factor, without an N x b workspace:
+  /// x = P b (rows gathered into the caller's block), the forward and backward supernodal solves
+  /// in place on x (cholmod_l_super_lsolve / ltsolve, the two steps cholmod_l_solve2 runs for
+  /// CHOLMOD_A on this factor), and x = P^T x column by column through one N-vector per thread.
+  /// Why not cholmod_l_solve2: it permutes into a workspace block of its own, N x b (0.8 GB for
+  /// the LOBPCG's 100 columns at a million points, or slabs of 50 columns that read the factor
+  /// twice); writing into x directly keeps the peak at the caller's two blocks and needs only
+  /// CHOLMOD's small per-supernode workspace E (b x the largest supernode's off-diagonal rows).
   void
   solve(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const override
   {
-    x.resize(b.rows(), b.cols());
-    const Eigen::Index slab = solveSlabColumns(b.rows());
-    for (Eigen::Index first = 0; first < b.cols(); first += slab) {
-      const Eigen::Index width = std::min(slab, b.cols() - first);
-      cholmod_dense rhs = denseView(const_cast<double*>(b.col(first).data()), b.rows(), width);
-      cholmod_dense solution = denseView(x.col(first).data(), x.rows(), width);
-      cholmod_dense* solution_handle = &solution;
-      const int ok = cholmod_l_solve2(CHOLMOD_A, solver_.factor(), &rhs, nullptr, &solution_handle, nullptr,
-                                      &workspace_y_, &workspace_e_, &solver_.cholmod());
-      if (solution_handle != &solution) {
-        // CHOLMOD replaced the view (it never should: the sizes match); take its block and free it.
-        if (ok && solution_handle)
-          x.middleCols(first, width) =
-              Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(solution_handle->x), b.rows(), width);
-        if (solution_handle)
-          cholmod_l_free_dense(&solution_handle, &solver_.cholmod());
+    cholmod_factor* L = solver_.factor();
+    if (!L->is_super || L->xtype != CHOLMOD_REAL) { // never for CholmodSupernodalLLT; the allocating path
+      x = solver_.solve(b);
+      return;
+    }
+    const Eigen::Index N = b.rows(), columns = b.cols();
+    x.resize(N, columns);
+    if (columns == 0)
+      return;
+    const auto* perm = static_cast<const SuiteSparse_long*>(L->Perm);
+#pragma omp parallel for schedule(static)
+    for (Eigen::Index j = 0; j < columns; ++j) {
+      const double* from = b.col(j).data();
+      double* to = x.col(j).data();
+      for (Eigen::Index k = 0; k < N; ++k)
+        to[k] = from[perm ? perm[k] : k];
+    }
+    const std::size_t needed = static_cast<std::size_t>(columns) * std::max<std::size_t>(1, L->maxesize);
+    if (workspace_e_ && workspace_e_->nzmax < needed)
+      cholmod_l_free_dense(&workspace_e_, &solver_.cholmod());
+    if (!workspace_e_)
+      workspace_e_ = cholmod_l_allocate_dense(needed, 1, needed, CHOLMOD_REAL, &solver_.cholmod());
+    cholmod_dense solution = denseView(x.data(), N, columns);
+    if (!workspace_e_ || !cholmod_l_super_lsolve(L, &solution, workspace_e_, &solver_.cholmod()) ||
+        !cholmod_l_super_ltsolve(L, &solution, workspace_e_, &solver_.cholmod())) {
+      x = solver_.solve(b); // out of memory for E (CHOLMOD has reported it): the allocating path
+      return;
+    }
+    if (!perm)
+      return;
+#pragma omp parallel
+    {
+      Eigen::VectorXd permuted(N);
+#pragma omp for schedule(static)
+      for (Eigen::Index j = 0; j < columns; ++j) {
+        permuted = x.col(j);
+        double* to = x.col(j).data();
+        for (Eigen::Index k = 0; k < N; ++k)
+          to[perm[k]] = permuted(k);
       }
-      if (!ok) // out of memory for the workspace: the allocating path
-        x.middleCols(first, width) = solver_.solve(Eigen::MatrixXd(b.middleCols(first, width)));
     }
   }
   std::size_t nonzeros() const override { return lnz_; }
@@ -256,9 +271,8 @@ public:
   }
   ~CholmodFactor() override
   {
-    for (cholmod_dense** block : {&workspace_y_, &workspace_e_})
-      if (*block)
-        cholmod_l_free_dense(block, &solver_.cholmod());
+    if (workspace_e_)
+      cholmod_l_free_dense(&workspace_e_, &solver_.cholmod());
   }
 
 private:
@@ -314,8 +328,7 @@ private:
 
   mutable Solver solver_;
   std::size_t lnz_ = 0;
-  mutable cholmod_dense* workspace_y_ = nullptr;
-  mutable cholmod_dense* workspace_e_ = nullptr;
+  mutable cholmod_dense* workspace_e_ = nullptr; ///< the supernodal solves' workspace E, kept between calls
 };
 
 class EigenSimplicialFactor : public ShiftedFactor
@@ -515,7 +528,7 @@ constexpr int kCoarseSmoothingSteps = 2;
 /// Peak bytes of the preconditioned path besides the factor: the start phase (block Lanczos on the
 /// sparsified operator, m = n + guards pairs) or the LOBPCG phase (X and S X: 2 m; the new
 /// directions W and P with their images: 4 n; residuals and their preconditioned copy: 2 n; the
-/// product's slabs; CHOLMOD's solve workspace; the result: n), whichever is larger, plus the
+/// product's slabs; the solve's N-vector per thread; the result: n), whichever is larger, plus the
 /// sparsified lower triangle with 64-bit indices (bounded by kMostKeptShare of S's, 12 bytes per
 /// entry).
 double
@@ -525,7 +538,8 @@ preconditionedPathBytes(double N, double nonzeros, int n)
   const double b = automaticBlockSize(static_cast<int>(m));
   const double ncv = std::min(N, std::max(2.0 * m + 20.0, m + 4.0 * b));
   const double start_phase = 2.0 * ncv + 4.0 * b;
-  const double solve_workspace = std::min(m, static_cast<double>(solveSlabColumns(static_cast<Eigen::Index>(N))));
+  // The solve's N-vector per thread (its workspace E is far smaller).
+  const double solve_workspace = static_cast<double>(std::max(1, omp_get_max_threads()));
   const double lobpcg_phase = 2.0 * m + 7.0 * n + 2.0 * static_cast<double>(detail::kSlabColumns) + solve_workspace;
   return 8.0 * N * (std::max(start_phase, lobpcg_phase) + n) + 12.0 * 0.5 * kMostKeptShare * nonzeros;
 }
@@ -560,7 +574,7 @@ coarseStartVectors(const SparseMatrix& S, const Eigen::VectorXd& mass, std::vect
     return false;
   }
   result.lanczos_runs = coarse_result.lanczos_runs;
-  coarse.stiffness = SparseMatrix();
+  releaseStorage(coarse.stiffness);
   start.resize(S.rows(), m);
 #pragma omp parallel for schedule(static)
   for (Eigen::Index i = 0; i < S.rows(); ++i)
@@ -588,7 +602,9 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
   auto start = Clock::now();
   detail::StrongEdges strong;
   std::string why;
-  if (!strong.build(S, mass, options.preconditioner_ratio, why))
+  const double ratio = options.preconditioner_ratio > 0.0 ? options.preconditioner_ratio : kDefaultPreconditionerRatio;
+  result.preconditioner_ratio = ratio;
+  if (!strong.build(S, mass, ratio, why))
     return PathOutcome::kNotApplicable;
   // The aggregates first: where only a coarse start would do, their count decides before the
   // sparsified copy of S is made.
@@ -603,14 +619,14 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
   if (kept > kMostKeptShare * static_cast<double>(S.nonZeros()))
     return PathOutcome::kNotApplicable;
   FactorMatrix K = lower;
-  lower = SparseMatrix();
+  releaseStorage(lower);
   K.diagonal() -= sigma * mass;
   const std::unique_ptr<ShiftedFactor> factor = makeShiftedFactor(options.factorization);
   const FactorBudget budget{preconditionedPathBytes(static_cast<double>(N), static_cast<double>(S.nonZeros()), n),
                             static_cast<double>(options.memory_limit_bytes)};
   if (!factor->factorize(K, FactorisationProgress(options), budget, error))
     return PathOutcome::kFailed;
-  K = FactorMatrix();
+  releaseStorage(K);
   result.factor_nonzeros = factor->nonzeros();
   result.factorization_seconds = secondsSince(start);
 
@@ -868,11 +884,27 @@ finishResult(EigenSolverResult& result)
 
 } // namespace
 
+double
+automaticPreconditionerRatio(double heat_time, double spacing)
+{
+  if (!(heat_time > 0.0) || !(spacing > 0.0) || !std::isfinite(heat_time) || !std::isfinite(spacing))
+    return kDefaultPreconditionerRatio;
+  const double relative_width = spacing * spacing / heat_time; // h^2 / t
+  if (!std::isfinite(relative_width))
+    return kDefaultPreconditionerRatio;
+  return std::exp(-std::clamp(2.0 * relative_width, 1.0, 2.0));
+}
+
 bool
 solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eigen::VectorXd& mass, int n,
                         const EigenSolverOptions& options, EigenSolverResult& result, std::string& error)
 {
   result = EigenSolverResult();
+  if (!(options.preconditioner_ratio >= 0.0 && options.preconditioner_ratio <= 1.0)) {
+    error = "preconditioner ratio " + std::to_string(options.preconditioner_ratio) +
+            " must be in (0, 1] (or 0 for the default)";
+    return false;
+  }
   const Eigen::Index N = stiffness.rows();
   if (stiffness.cols() != N || mass.size() != N) {
     error = "stiffness and mass sizes do not match";
@@ -978,7 +1010,7 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
         static_cast<double>(options.memory_limit_bytes)};
     if (!factor->factorize(K, FactorisationProgress(options), budget, error))
       return false;
-    K = FactorMatrix();
+    releaseStorage(K);
     result.factor_nonzeros = factor->nonzeros();
     result.factorization_seconds = secondsSince(start);
     if (options.progress)

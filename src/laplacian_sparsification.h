@@ -11,7 +11,9 @@
  * then the Laplacian of the dropped edges, i.e. 0 <= S_n <= S. For a Gaussian kernel,
  * ratio = e^-2 keeps pairs within about sqrt(8 t) of each other instead of 7 sqrt(t): a sixth of
  * the nonzeros; its low eigenvalues are a nearly constant fraction (~0.6) of S's (the truncated
- * kernel's second moment), which is what a preconditioner needs.
+ * kernel's second moment), which is what a preconditioner needs. That is the solver's default;
+ * computeManifoldHarmonics passes e^-1 for kernels of t >= 2 h^2 (automaticPreconditionerRatio:
+ * a fraction ~0.26, two more LOBPCG iterations, 0.43x the factor on random clouds).
  */
 #pragma once
 

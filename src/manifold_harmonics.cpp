@@ -73,7 +73,10 @@ computeManifoldHarmonics(const LaplaceOperator& op, const HarmonicsOptions& opti
       return false;
     }
     EigenSolverResult result;
-    if (!solveSmallestEigenpairs(op.stiffness, op.mass, options.number_of_bases, options.solver, result, error))
+    EigenSolverOptions solver = options.solver;
+    if (solver.preconditioner_ratio == 0.0 && op.parameters.type == OperatorType::kPbmhb)
+      solver.preconditioner_ratio = automaticPreconditionerRatio(op.parameters.t, op.parameters.spacing);
+    if (!solveSmallestEigenpairs(op.stiffness, op.mass, options.number_of_bases, solver, result, error))
       return false;
     basis.eigenvalues = result.eigenvalues;
     basis.vectors = std::move(result.vectors);

@@ -421,6 +421,49 @@ TEST(GeneralizedEigensolver, PreconditionedLobpcgMatchesTheDirectSolveOnAWideKer
   EXPECT_LE(maxResidual(S, mass, lobpcg), options.lobpcg_tolerance * lobpcg.eigenvalues(29));
 }
 
+// The automatic preconditioner ratio e^-clamp(2 h^2 / t, 1, 2): e^-2 on quasi-uniform kernels
+// (t = h^2), e^-1 from t = 2 h^2 on, a function of t / h^2 only, the default where t or h is
+// unusable; ratios outside (0, 1] are refused. A sparser preconditioner changes the speed, never
+// the answer: on the wide torus kernel e^-1 keeps a smaller factor and gives the direct solve's
+// pairs.
+TEST(GeneralizedEigensolver, AutomaticPreconditionerRatioFollowsTheKernelWidth)
+{
+  EXPECT_DOUBLE_EQ(automaticPreconditionerRatio(1.0, 1.0), kDefaultPreconditionerRatio);
+  EXPECT_DOUBLE_EQ(automaticPreconditionerRatio(0.5, 1.0), std::exp(-2.0));
+  EXPECT_DOUBLE_EQ(automaticPreconditionerRatio(1.5, 1.0), std::exp(-4.0 / 3.0));
+  EXPECT_DOUBLE_EQ(automaticPreconditionerRatio(2.8, 1.0), std::exp(-1.0));
+  for (const double s : {1e-3, 7.0, 1e4})
+    EXPECT_NEAR(automaticPreconditionerRatio(1.5 * s * s, s), std::exp(-4.0 / 3.0), 1e-15);
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  for (const auto& [t, h] : std::vector<std::pair<double, double>>{{0.0, 1.0}, {-1.0, 1.0}, {nan, 1.0}, {inf, 1.0},
+                                                                    {1.0, 0.0}, {1.0, nan}, {1.0, inf}, {1e-300, 1e300}})
+    EXPECT_EQ(automaticPreconditionerRatio(t, h), kDefaultPreconditionerRatio) << t << " " << h;
+
+  Eigen::SparseMatrix<double> S;
+  Eigen::VectorXd mass;
+  torusHeatKernelPencil(48, S, mass, true);
+  const int n = 30;
+  EigenSolverResult direct, dense_preconditioner, sparse_preconditioner;
+  std::string error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, sparseOptions(EigenMethod::kBlockLanczos), direct, error)) << error;
+  EigenSolverOptions options = sparseOptions(EigenMethod::kPreconditionedLobpcg);
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, options, dense_preconditioner, error)) << error;
+  EXPECT_EQ(dense_preconditioner.preconditioner_ratio, kDefaultPreconditionerRatio); // 0 = the default
+  options.preconditioner_ratio = automaticPreconditionerRatio(2.8, 1.0);
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, options, sparse_preconditioner, error)) << error;
+  EXPECT_EQ(sparse_preconditioner.preconditioner_ratio, std::exp(-1.0));
+  EXPECT_LT(sparse_preconditioner.factor_nonzeros, dense_preconditioner.factor_nonzeros);
+  EXPECT_LE((sparse_preconditioner.eigenvalues - direct.eigenvalues).cwiseAbs().maxCoeff(),
+            1e-9 * direct.eigenvalues(n - 1));
+  EXPECT_LE(maxResidual(S, mass, sparse_preconditioner), options.lobpcg_tolerance * direct.eigenvalues(n - 1));
+
+  for (const double bad : {-0.1, 1.5, nan}) {
+    options.preconditioner_ratio = bad;
+    EXPECT_FALSE(solveSmallestEigenpairs(S, mass, n, options, sparse_preconditioner, error)) << bad;
+    EXPECT_NE(error.find("preconditioner ratio"), std::string::npos) << error;
+  }
+}
+
 // Same bits for one and two threads (every reduction in fixed chunks, the factorisation as on the
 // direct path).
 TEST(GeneralizedEigensolver, PreconditionedLobpcgIsThreadIndependent)

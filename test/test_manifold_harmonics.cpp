@@ -255,6 +255,33 @@ TEST(ManifoldHarmonics, SolverFailuresAreErrors)
   EXPECT_FALSE(computeManifoldHarmonics(nonsymmetric, h, basis, error));
 }
 
+// computeManifoldHarmonics fills in the automatic preconditioner ratio from the operator's own
+// t and h (a random cloud's automatic kernel, t ~ 2.8 h^2, gets e^-1 instead of e^-2), and the
+// LOBPCG with it still returns the direct solve's eigenvalues; an explicit ratio is kept.
+TEST(ManifoldHarmonics, PreconditionerRatioFollowsTheOperatorsKernelWidth)
+{
+  const LaplaceOperator op = defaultOperator(positions(makeSphere(3000, Sampling::kRandom, 3)));
+  const double h2_over_t = op.parameters.spacing * op.parameters.spacing / op.parameters.t;
+  ASSERT_LT(h2_over_t, 0.5); // the automatic rule widened the kernel (random sampling)
+  HarmonicsOptions options;
+  options.number_of_bases = 12;
+  options.extrapolate = false;
+  options.solver.method = EigenMethod::kBlockLanczos;
+  HarmonicBasis direct, lobpcg;
+  EigenSolverResult statistics;
+  std::string error;
+  ASSERT_TRUE(computeManifoldHarmonics(op, options, direct, error)) << error;
+  options.solver.method = EigenMethod::kPreconditionedLobpcg;
+  ASSERT_TRUE(computeManifoldHarmonics(op, options, lobpcg, error, &statistics)) << error;
+  EXPECT_EQ(statistics.preconditioner_ratio, automaticPreconditionerRatio(op.parameters.t, op.parameters.spacing));
+  EXPECT_DOUBLE_EQ(statistics.preconditioner_ratio, std::exp(-1.0));
+  EXPECT_LE((lobpcg.eigenvalues - direct.eigenvalues).cwiseAbs().maxCoeff(), 1e-9 * direct.eigenvalues(11));
+
+  options.solver.preconditioner_ratio = 0.25;
+  ASSERT_TRUE(computeManifoldHarmonics(op, options, lobpcg, error, &statistics)) << error;
+  EXPECT_EQ(statistics.preconditioner_ratio, 0.25);
+}
+
 TEST(ManifoldHarmonics, DeterministicAndSignRule)
 {
   const Cloud::Ptr cloud = positions(makeSphere(3000, Sampling::kRandom, 8));

@@ -55,6 +55,24 @@ enum class EigenMethod {
 std::size_t
 defaultMemoryLimitBytes();
 
+/** \brief Preconditioner ratio that EigenSolverOptions::preconditioner_ratio = 0 stands for in
+ *  solveSmallestEigenpairs(): e^-2. */
+constexpr double kDefaultPreconditionerRatio = 0.1353352832366127;
+
+/** \brief Preconditioner ratio for a heat-kernel operator of heat time t (squared input units) on a
+ *  cloud of spacing h (input units): e^-a with a = clamp(2 h^2 / t, 1, 2).
+ *
+ * The kept edges are the pairs with d^2 <= d_nn^2 + 4 a t (d_nn: the row's nearest neighbour), so
+ * a = 2 h^2 / t keeps the strong-edge radius of quasi-uniform clouds (sqrt(8) h at t = h^2) on
+ * wider kernels: their extra width serves the operator's quadrature, not the low spectrum the
+ * preconditioner has to resolve, and it would make the preconditioner's factor grow with t
+ * (2.3x the entries at t = 2.8 h^2). Not below a = 1: sparser strong graphs cost iterations
+ * (random 250,000-point sphere, 100 bases: e^-2 9, e^-1 11, e^-0.5 19 LOBPCG iterations;
+ * docs/BENCHMARKS.md). Scale invariant (t / h^2 is). e^-2 where t or h is not positive and
+ * finite (graph Laplacians). */
+double
+automaticPreconditionerRatio(double heat_time, double spacing);
+
 /** \brief Options of the eigen solver. */
 struct EigenSolverOptions
 {
@@ -67,9 +85,11 @@ struct EigenSolverOptions
   /// Convergence: residual ||A x - theta x||_M of every wanted Ritz pair of the shift-invert
   /// operator A below tolerance * theta (Spectra's criterion; the block Lanczos uses the same).
   double tolerance = 1e-10;
-  /// kPreconditionedLobpcg: kept edge strength relative to the row's strongest (e^-2: pairs within
-  /// about sqrt(8 t) for the heat kernel, a sixth of its nonzeros).
-  double preconditioner_ratio = 0.1353352832366127;
+  /// kPreconditionedLobpcg: kept edge strength relative to the row's strongest, in (0, 1]. 0 =
+  /// automatic: kDefaultPreconditionerRatio (e^-2: pairs within about sqrt(8 t) for the heat
+  /// kernel, a sixth of its nonzeros at t = h^2); computeManifoldHarmonics replaces 0 by
+  /// automaticPreconditionerRatio() of the operator's parameters (sparser on wide kernels).
+  double preconditioner_ratio = 0.0;
   /// kPreconditionedLobpcg: relative residual at convergence (see EigenMethod).
   double lobpcg_tolerance = 1e-6;
   /// Maximum restarts per band (block Lanczos, Spectra) or iterations (LOBPCG).
@@ -106,6 +126,7 @@ struct EigenSolverResult
   /// kPreconditionedLobpcg: aggregates of the coarse start (0: the start was the sparsified
   /// operator's eigenvectors, or another path ran)
   int start_aggregates = 0;
+  double preconditioner_ratio = 0.0; ///< kPreconditionedLobpcg: the kept-edge ratio used (0 on the other paths)
   double factorization_seconds = 0.0;
   double iteration_seconds = 0.0;
   std::size_t factor_nonzeros = 0;
