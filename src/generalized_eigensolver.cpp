@@ -143,6 +143,7 @@ public:
                          std::string& error) = 0;
   virtual void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const = 0;
   /// Many right-hand sides at once (one pass over the factor: BLAS 3 in CHOLMOD's supernodal solve).
+  /// b and x must be distinct blocks.
   virtual void solve(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const = 0;
   virtual std::size_t nonzeros() const = 0;
   /// The factorisation's fill-reducing order: position k holds the row eliminated k-th. A nested
@@ -528,7 +529,7 @@ constexpr int kCoarseSmoothingSteps = 2;
 /// Peak bytes of the preconditioned path besides the factor: the start phase (block Lanczos on the
 /// sparsified operator, m = n + guards pairs) or the LOBPCG phase (X and S X: 2 m; the new
 /// directions W and P with their images: 4 n; residuals and their preconditioned copy: 2 n; the
-/// product's slabs; the solve's N-vector per thread; the result: n), whichever is larger, plus the
+/// product's transposed slab; the solve's N-vector per thread; the result: n), whichever is larger, plus the
 /// sparsified lower triangle with 64-bit indices (bounded by kMostKeptShare of S's, 12 bytes per
 /// entry).
 double
@@ -540,7 +541,7 @@ preconditionedPathBytes(double N, double nonzeros, int n)
   const double start_phase = 2.0 * ncv + 4.0 * b;
   // The solve's N-vector per thread (its workspace E is far smaller).
   const double solve_workspace = static_cast<double>(std::max(1, omp_get_max_threads()));
-  const double lobpcg_phase = 2.0 * m + 7.0 * n + 2.0 * static_cast<double>(detail::kSlabColumns) + solve_workspace;
+  const double lobpcg_phase = 2.0 * m + 7.0 * n + static_cast<double>(detail::kSlabColumns) + solve_workspace;
   return 8.0 * N * (std::max(start_phase, lobpcg_phase) + n) + 12.0 * 0.5 * kMostKeptShare * nonzeros;
 }
 
@@ -603,7 +604,6 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
   detail::StrongEdges strong;
   std::string why;
   const double ratio = options.preconditioner_ratio > 0.0 ? options.preconditioner_ratio : kDefaultPreconditionerRatio;
-  result.preconditioner_ratio = ratio;
   if (!strong.build(S, mass, ratio, why))
     return PathOutcome::kNotApplicable;
   // The aggregates first: where only a coarse start would do, their count decides before the
@@ -688,6 +688,7 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
     return PathOutcome::kFailed;
   result.eigenvalues = std::move(refined.values);
   result.vectors = std::move(refined.vectors);
+  result.preconditioner_ratio = ratio;
   return PathOutcome::kSolved;
 }
 
