@@ -28,6 +28,7 @@
 #include <system_error>
 #include <vector>
 
+#include <dlfcn.h>
 #include <omp.h>
 #include <unistd.h>
 
@@ -162,6 +163,41 @@ numericStageName(double flops, double factor_nonzeros)
   return text;
 }
 
+/// Columns below which CholmodFactor::solve does not split its right-hand sides in two.
+constexpr Eigen::Index kLeastColumnsPerSolvePart = 8;
+
+/// OpenBLAS at one thread for the scope (if enabled and the loaded BLAS is OpenBLAS: found by its
+/// openblas_set_num_threads symbol; other BLAS libraries are left alone), restored at its end.
+/// For BLAS calls made from several threads at once, which must not each fan out over all cores.
+class SingleThreadedBlas
+{
+public:
+  explicit SingleThreadedBlas(bool enable)
+  {
+    if (!enable)
+      return;
+    set_ = reinterpret_cast<void (*)(int)>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
+    const auto get = reinterpret_cast<int (*)()>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
+    if (!set_ || !get) {
+      set_ = nullptr;
+      return;
+    }
+    previous_ = get();
+    set_(1);
+  }
+  ~SingleThreadedBlas()
+  {
+    if (set_)
+      set_(previous_);
+  }
+  SingleThreadedBlas(const SingleThreadedBlas&) = delete;
+  SingleThreadedBlas& operator=(const SingleThreadedBlas&) = delete;
+
+private:
+  void (*set_)(int) = nullptr;
+  int previous_ = 1;
+};
+
 class CholmodFactor : public ShiftedFactor
 {
 public:
@@ -237,15 +273,29 @@ public:
       for (Eigen::Index k = 0; k < N; ++k)
         to[k] = from[perm ? perm[k] : k];
     }
-    const std::size_t needed = static_cast<std::size_t>(columns) * std::max<std::size_t>(1, L->maxesize);
-    if (workspace_e_ && workspace_e_->nzmax < needed)
-      cholmod_l_free_dense(&workspace_e_, &solver_.cholmod());
-    if (!workspace_e_)
-      workspace_e_ = cholmod_l_allocate_dense(needed, 1, needed, CHOLMOD_REAL, &solver_.cholmod());
-    cholmod_dense solution = denseView(x.data(), N, columns);
-    if (!workspace_e_ || !cholmod_l_super_lsolve(L, &solution, workspace_e_, &solver_.cholmod()) ||
-        !cholmod_l_super_ltsolve(L, &solution, workspace_e_, &solver_.cholmod())) {
-      x = solver_.solve(b); // out of memory for E (CHOLMOD has reported it): the allocating path
+    // Two column halves, each solved by one thread with single-threaded BLAS: CHOLMOD's supernodal
+    // solve is a sequence of BLAS calls per supernode, most too small for OpenBLAS to split, so one
+    // call on all columns kept a single core busy. A fixed split (not one per thread) keeps the
+    // bits independent of the thread count.
+    const int parts = columns >= 2 * kLeastColumnsPerSolvePart ? 2 : 1;
+    bool solved = true;
+    {
+      const SingleThreadedBlas single_threaded(parts > 1);
+#pragma omp parallel for schedule(static, 1) num_threads(parts) reduction(&& : solved)
+      for (int part = 0; part < parts; ++part) {
+        const Eigen::Index first = part * (columns / parts);
+        const Eigen::Index width = part + 1 == parts ? columns - first : columns / parts;
+        cholmod_common common; // CHOLMOD's status fields are written by each call: one per thread
+        cholmod_l_start(&common);
+        Eigen::VectorXd workspace(width * static_cast<Eigen::Index>(std::max<std::size_t>(1, L->maxesize)));
+        cholmod_dense e = denseView(workspace.data(), workspace.size(), 1);
+        cholmod_dense solution = denseView(x.col(first).data(), N, width);
+        solved = cholmod_l_super_lsolve(L, &solution, &e, &common) && cholmod_l_super_ltsolve(L, &solution, &e, &common);
+        cholmod_l_finish(&common);
+      }
+    }
+    if (!solved) {
+      x = solver_.solve(b); // CHOLMOD refused (it never should: sizes and types are checked above)
       return;
     }
     if (!perm)
@@ -272,8 +322,6 @@ public:
   }
   ~CholmodFactor() override
   {
-    if (workspace_e_)
-      cholmod_l_free_dense(&workspace_e_, &solver_.cholmod());
   }
 
 private:
@@ -329,7 +377,6 @@ private:
 
   mutable Solver solver_;
   std::size_t lnz_ = 0;
-  mutable cholmod_dense* workspace_e_ = nullptr; ///< the supernodal solves' workspace E, kept between calls
 };
 
 class EigenSimplicialFactor : public ShiftedFactor
