@@ -245,10 +245,10 @@ public:
   {
     x = solver_.solve(b);
   }
-  /// Many right-hand sides in one pass over the supernodal factor, without an N x b workspace:
-  /// x = P b (rows gathered into the caller's block), the forward and backward supernodal solves
-  /// in place on x (cholmod_l_super_lsolve / ltsolve, the two steps cholmod_l_solve2 runs for
-  /// CHOLMOD_A on this factor), and x = P^T x column by column through one N-vector per thread.
+  /// Many right-hand sides without an N x b workspace: x = P b (rows gathered into the caller's
+  /// block), the forward and backward supernodal solves in place on x (cholmod_l_super_lsolve /
+  /// ltsolve, the two steps cholmod_l_solve2 runs for CHOLMOD_A on this factor; two column halves
+  /// at once, see below), and x = P^T x column by column through one N-vector per thread.
   /// Why not cholmod_l_solve2: it permutes into a workspace block of its own, N x b (0.8 GB for
   /// the LOBPCG's 100 columns at a million points, or slabs of 50 columns that read the factor
   /// twice); writing into x directly keeps the peak at the caller's two blocks and needs only
