@@ -210,7 +210,19 @@ public:
   factorize(const FactorMatrix& K, const FactorisationProgress& progress, const FactorBudget& budget,
             std::string& error) override
   {
+    // METIS's nested dissection only. CHOLMOD's default tries AMD first and keeps METIS's order
+    // only where it fills less; on these operators (2-manifold graphs with tens of neighbours per
+    // row) METIS filled less in every case measured (250,000 random points, sparsified: 51.6e6
+    // factor entries against AMD's 74.8e6; its 4,384-aggregate coarse pencil: 0.36e6 against
+    // 0.42e6), and the AMD try cost ~1.9 s there (analysis 7.5 s against 5.6 s with METIS alone).
+    // A CHOLMOD built without METIS gets its default.
+    solver_.cholmod().nmethods = 1;
+    solver_.cholmod().method[0].ordering = CHOLMOD_METIS;
     runWithHeartbeat([this, &K] { solver_.analyzePattern(K); }, progress, "eigen ordering");
+    if (solver_.cholmod().status == CHOLMOD_NOT_INSTALLED) {
+      solver_.cholmod().nmethods = 0;
+      runWithHeartbeat([this, &K] { solver_.analyzePattern(K); }, progress, "eigen ordering");
+    }
     // Eigen's analyzePattern reports success whatever CHOLMOD said, and a factorisation after a
     // failed analysis dereferences the missing factor: CHOLMOD's own status is the check.
     if (solver_.info() != Eigen::Success || solver_.cholmod().status < CHOLMOD_OK) {
