@@ -7,9 +7,12 @@
  * on the benchmark machine, while OpenBLAS picks AVX2/FMA kernels at run time (measured 53 against
  * 28 GFlop/s for the 250,000 x 125 by 250,000 x 200 inner product on 2 cores). LOBPCG's
  * Rayleigh-Ritz and updates are ~5e5 N flops per iteration, a third to a half of its time.
- * Reproducibility: the results do not depend on the OpenMP thread count (OpenBLAS's own threads are
- * set apart, by OPENBLAS_NUM_THREADS); with OpenBLAS they may differ in the last digits between BLAS
- * thread counts, as CHOLMOD's factorisation already does (README).
+ * Threads: every product runs by fixed chunks of kBlasChunkRows rows spread over the OpenMP threads,
+ * one single-threaded dgemm per chunk (the LOBPCG holds OpenBLAS at one thread: SingleThreadedBlas),
+ * and sums over chunks are added in chunk order. So the results do not depend on the OpenMP or the
+ * BLAS thread count, and OpenBLAS's own workers no longer spin beside the library's threads
+ * between calls (sched_yield was ~7 % of a 250,000-point basis stage's profile; same-hour runs at
+ * 250,000 random points: start vectors and LOBPCG 54.9-62.8 s before, 49.3-53.1 s after).
  */
 #pragma once
 
@@ -17,6 +20,9 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <initializer_list>
+#include <utility>
+#include <vector>
 
 extern "C" void
 dgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k, const double* alpha,
@@ -43,33 +49,62 @@ gemm(bool transpose_a, bool transpose_b, Eigen::Index m, Eigen::Index n, Eigen::
   dgemm_(transpose_a ? "T" : "N", transpose_b ? "T" : "N", &im, &in, &ik, &alpha, a, &ia, b, &ib, &beta, c, &ic, 1, 1);
 }
 
+namespace blas_detail {
+
+/// C = A^T diag(w) B (w null: A^T B), chunk of rows by chunk of rows on OpenMP threads, each
+/// chunk's product in its own partial matrix, the partials added in chunk order.
+inline void
+chunkedInnerProducts(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::VectorXd* w,
+                     const Eigen::Ref<const Eigen::MatrixXd>& B, Eigen::MatrixXd& C)
+{
+  C.setZero(A.cols(), B.cols());
+  const Eigen::Index rows = A.rows(), chunks = (rows + kBlasChunkRows - 1) / kBlasChunkRows;
+  if (C.size() == 0 || rows == 0)
+    return;
+  std::vector<Eigen::MatrixXd> partial(static_cast<std::size_t>(chunks));
+#pragma omp parallel
+  {
+    Eigen::MatrixXd weighted; // the chunk of diag(w) B
+#pragma omp for schedule(dynamic, 1)
+    for (Eigen::Index c = 0; c < chunks; ++c) {
+      const Eigen::Index begin = c * kBlasChunkRows, size = std::min(kBlasChunkRows, rows - begin);
+      const double* b = B.data() + begin;
+      Eigen::Index ldb = B.outerStride();
+      if (w) {
+        weighted = w->segment(begin, size).asDiagonal() * B.middleRows(begin, size);
+        b = weighted.data();
+        ldb = size;
+      }
+      Eigen::MatrixXd& p = partial[static_cast<std::size_t>(c)];
+      p.resize(A.cols(), B.cols());
+      gemm(true, false, A.cols(), B.cols(), size, 1.0, A.data() + begin, A.outerStride(), b, ldb, 0.0, p.data(),
+           p.rows());
+    }
+  }
+  for (const Eigen::MatrixXd& p : partial)
+    C += p;
+}
+
+} // namespace blas_detail
+
 /// C = A^T B (A: N x m, B: N x b).
 inline void
 blasInnerProducts(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
                   Eigen::MatrixXd& C)
 {
-  C.setZero(A.cols(), B.cols());
-  if (A.rows() > 0)
-    gemm(true, false, A.cols(), B.cols(), A.rows(), 1.0, A.data(), A.outerStride(), B.data(), B.outerStride(), 0.0,
-         C.data(), C.rows());
+  blas_detail::chunkedInnerProducts(A, nullptr, B, C);
 }
 
-/// C = A^T diag(w) B, chunk of rows by chunk of rows (the weighted chunk of B is the temporary).
+/// C = A^T diag(w) B (the weighted chunk of B is the temporary).
 inline void
 blasWeightedInnerProducts(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::VectorXd& w,
                           const Eigen::Ref<const Eigen::MatrixXd>& B, Eigen::MatrixXd& C)
 {
-  C.setZero(A.cols(), B.cols());
-  Eigen::MatrixXd weighted;
-  for (Eigen::Index begin = 0; begin < A.rows(); begin += kBlasChunkRows) {
-    const Eigen::Index size = std::min(kBlasChunkRows, A.rows() - begin);
-    weighted = w.segment(begin, size).asDiagonal() * B.middleRows(begin, size);
-    gemm(true, false, A.cols(), B.cols(), size, 1.0, A.data() + begin, A.outerStride(), weighted.data(), size, 1.0,
-         C.data(), C.rows());
-  }
+  blas_detail::chunkedInnerProducts(A, &w, B, C);
 }
 
-/// Y = alpha A X + beta Y (A: N x m, X: m x b, Y: N x b, already sized).
+/// Y = alpha A X + beta Y (A: N x m, X: m x b, Y: N x b, already sized), chunk of rows by chunk
+/// of rows on OpenMP threads.
 inline void
 blasCombineColumns(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& X, double alpha,
                    double beta, Eigen::Ref<Eigen::MatrixXd> Y)
@@ -78,27 +113,39 @@ blasCombineColumns(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<
     Y *= beta;
     return;
   }
-  gemm(false, false, A.rows(), X.cols(), A.cols(), alpha, A.data(), A.outerStride(), X.data(), X.outerStride(), beta,
-       Y.data(), Y.outerStride());
+  const Eigen::Index rows = A.rows(), chunks = (rows + kBlasChunkRows - 1) / kBlasChunkRows;
+#pragma omp parallel for schedule(dynamic, 1)
+  for (Eigen::Index c = 0; c < chunks; ++c) {
+    const Eigen::Index begin = c * kBlasChunkRows, size = std::min(kBlasChunkRows, rows - begin);
+    gemm(false, false, size, X.cols(), A.cols(), alpha, A.data() + begin, A.outerStride(), X.data(),
+         X.outerStride(), beta, Y.data() + begin, Y.outerStride());
+  }
 }
 
-/// Chunk of rows by chunk of rows: out_rows = sum_t in_t.rows * coefficients_t for the listed
-/// (block, coefficients) terms, written by `store(begin, size, out_rows)`. Lets a block be
-/// overwritten by a combination of itself without an N-row temporary.
+/// Chunk of rows by chunk of rows on OpenMP threads: out_rows = sum_t in_t.rows * coefficients_t
+/// for the listed (block, coefficients) terms, written by `store(begin, size, out_rows)` (called
+/// concurrently, for disjoint rows). Lets a block be overwritten by a combination of itself
+/// without an N-row temporary.
 template <typename Store>
 void
 blasCombineByRows(Eigen::Index rows, std::initializer_list<std::pair<const Eigen::MatrixXd*, const Eigen::MatrixXd*>> terms,
                   Eigen::Index cols, Store store)
 {
-  Eigen::MatrixXd out;
-  for (Eigen::Index begin = 0; begin < rows; begin += kBlasChunkRows) {
-    const Eigen::Index size = std::min(kBlasChunkRows, rows - begin);
-    out.setZero(size, cols);
-    for (const auto& [block, coefficients] : terms)
-      if (block->cols() > 0)
-        gemm(false, false, size, cols, block->cols(), 1.0, block->data() + begin, block->rows(), coefficients->data(),
-             coefficients->rows(), 1.0, out.data(), size);
-    store(begin, size, out);
+  const std::vector<std::pair<const Eigen::MatrixXd*, const Eigen::MatrixXd*>> listed(terms);
+  const Eigen::Index chunks = (rows + kBlasChunkRows - 1) / kBlasChunkRows;
+#pragma omp parallel
+  {
+    Eigen::MatrixXd out;
+#pragma omp for schedule(dynamic, 1)
+    for (Eigen::Index c = 0; c < chunks; ++c) {
+      const Eigen::Index begin = c * kBlasChunkRows, size = std::min(kBlasChunkRows, rows - begin);
+      out.setZero(size, cols);
+      for (const auto& [block, coefficients] : listed)
+        if (block->cols() > 0)
+          gemm(false, false, size, cols, block->cols(), 1.0, block->data() + begin, block->rows(),
+               coefficients->data(), coefficients->rows(), 1.0, out.data(), size);
+      store(begin, size, out);
+    }
   }
 }
 

@@ -8,6 +8,7 @@
 #include "coarse_space.h"
 #include "laplacian_sparsification.h"
 #include "lobpcg.h"
+#include "single_threaded_blas.h"
 #include "sparse_block_product.h"
 
 #include <Eigen/CholmodSupport>
@@ -28,7 +29,6 @@
 #include <system_error>
 #include <vector>
 
-#include <dlfcn.h>
 #include <omp.h>
 #include <unistd.h>
 
@@ -166,38 +166,6 @@ numericStageName(double flops, double factor_nonzeros)
 /// Columns below which CholmodFactor::solve does not split its right-hand sides in two.
 constexpr Eigen::Index kLeastColumnsPerSolvePart = 8;
 
-/// OpenBLAS at one thread for the scope (if enabled and the loaded BLAS is OpenBLAS: found by its
-/// openblas_set_num_threads symbol; other BLAS libraries are left alone), restored at its end.
-/// For BLAS calls made from several threads at once, which must not each fan out over all cores.
-class SingleThreadedBlas
-{
-public:
-  explicit SingleThreadedBlas(bool enable)
-  {
-    if (!enable)
-      return;
-    set_ = reinterpret_cast<void (*)(int)>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
-    const auto get = reinterpret_cast<int (*)()>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
-    if (!set_ || !get) {
-      set_ = nullptr;
-      return;
-    }
-    previous_ = get();
-    set_(1);
-  }
-  ~SingleThreadedBlas()
-  {
-    if (set_)
-      set_(previous_);
-  }
-  SingleThreadedBlas(const SingleThreadedBlas&) = delete;
-  SingleThreadedBlas& operator=(const SingleThreadedBlas&) = delete;
-
-private:
-  void (*set_)(int) = nullptr;
-  int previous_ = 1;
-};
-
 class CholmodFactor : public ShiftedFactor
 {
 public:
@@ -292,7 +260,7 @@ public:
     const int parts = columns >= 2 * kLeastColumnsPerSolvePart ? 2 : 1;
     bool solved = true;
     {
-      const SingleThreadedBlas single_threaded(parts > 1);
+      const detail::SingleThreadedBlas single_threaded(parts > 1);
 #pragma omp parallel for schedule(static, 1) num_threads(parts) reduction(&& : solved)
       for (int part = 0; part < parts; ++part) {
         const Eigen::Index first = part * (columns / parts);

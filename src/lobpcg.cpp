@@ -8,6 +8,7 @@
 #include "lobpcg.h"
 #include "blas_block_products.h"
 #include "chunked_products.h"
+#include "single_threaded_blas.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -152,7 +153,8 @@ projectedEigenvectors(const MatrixXd& X, const VectorXd& values, const MatrixXd&
 
 /// With C = [Cx; Cw; Cp] the Ritz coefficients on [X, W, P] and `active` the columns that get a
 /// next step: the update directions D = W Cw + P Cp (all m columns), X := X Cx + D and P := the
-/// active columns of D, chunk of rows by chunk of rows, P in place where its columns suffice.
+/// active columns of D, chunk of rows by chunk of rows on OpenMP threads, P in place where its
+/// columns suffice.
 /// (Forming D once for all columns costs m (kw + kp) + m^2 multiply-adds per row instead of
 /// (m + ka)(kw + kp) + m^2 for separate X and P products.)
 void
@@ -165,21 +167,25 @@ applyRitzUpdate(MatrixXd& X, const MatrixXd& W, MatrixXd& P, const MatrixXd& C, 
   MatrixXd grown;
   if (!in_place)
     grown.resize(X.rows(), ka);
-  MatrixXd x, d;
-  const Index rows = X.rows();
-  for (Index begin = 0; begin < rows; begin += kBlasChunkRows) {
-    const Index size = std::min(kBlasChunkRows, rows - begin);
-    x.resize(size, m);
-    d.resize(size, m);
-    gemm(false, false, size, m, kw, 1.0, W.data() + begin, rows, Cw.data(), kw, 0.0, d.data(), size);
-    if (kp > 0)
-      gemm(false, false, size, m, kp, 1.0, P.data() + begin, rows, Cp.data(), kp, 1.0, d.data(), size);
-    x = d;
-    gemm(false, false, size, m, m, 1.0, X.data() + begin, rows, Cx.data(), m, 1.0, x.data(), size);
-    X.middleRows(begin, size) = x;
-    auto target = in_place ? P.block(begin, 0, size, ka) : grown.middleRows(begin, size);
-    for (Index a = 0; a < ka; ++a)
-      target.col(a) = d.col(active[static_cast<std::size_t>(a)]);
+  const Index rows = X.rows(), chunks = (rows + kBlasChunkRows - 1) / kBlasChunkRows;
+#pragma omp parallel
+  {
+    MatrixXd x, d;
+#pragma omp for schedule(dynamic, 1)
+    for (Index chunk = 0; chunk < chunks; ++chunk) {
+      const Index begin = chunk * kBlasChunkRows, size = std::min(kBlasChunkRows, rows - begin);
+      x.resize(size, m);
+      d.resize(size, m);
+      gemm(false, false, size, m, kw, 1.0, W.data() + begin, rows, Cw.data(), kw, 0.0, d.data(), size);
+      if (kp > 0)
+        gemm(false, false, size, m, kp, 1.0, P.data() + begin, rows, Cp.data(), kp, 1.0, d.data(), size);
+      x = d;
+      gemm(false, false, size, m, m, 1.0, X.data() + begin, rows, Cx.data(), m, 1.0, x.data(), size);
+      X.middleRows(begin, size) = x;
+      auto target = in_place ? P.block(begin, 0, size, ka) : grown.middleRows(begin, size);
+      for (Index a = 0; a < ka; ++a)
+        target.col(a) = d.col(active[static_cast<std::size_t>(a)]);
+    }
   }
   if (in_place)
     P.conservativeResize(Eigen::NoChange, ka);
@@ -194,6 +200,9 @@ lobpcgSmallest(const BlockOperator& stiffness, const BlockOperator& precondition
                MatrixXd start, const LobpcgOptions& options, LobpcgResult& result, std::string& error)
 {
   result = LobpcgResult();
+  // The dense products spread their row chunks over the OpenMP threads themselves (see
+  // blas_block_products.h): OpenBLAS at one thread meanwhile.
+  const SingleThreadedBlas single_threaded;
   const Index N = mass.size();
   const int nev = options.nev;
   if (start.rows() != N || nev < 1 || start.cols() < nev || 3 * start.cols() > N) {
