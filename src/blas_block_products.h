@@ -131,7 +131,6 @@ void
 blasCombineByRows(Eigen::Index rows, std::initializer_list<std::pair<const Eigen::MatrixXd*, const Eigen::MatrixXd*>> terms,
                   Eigen::Index cols, Store store)
 {
-  const std::vector<std::pair<const Eigen::MatrixXd*, const Eigen::MatrixXd*>> listed(terms);
   const Eigen::Index chunks = (rows + kBlasChunkRows - 1) / kBlasChunkRows;
 #pragma omp parallel
   {
@@ -140,7 +139,7 @@ blasCombineByRows(Eigen::Index rows, std::initializer_list<std::pair<const Eigen
     for (Eigen::Index c = 0; c < chunks; ++c) {
       const Eigen::Index begin = c * kBlasChunkRows, size = std::min(kBlasChunkRows, rows - begin);
       out.setZero(size, cols);
-      for (const auto& [block, coefficients] : listed)
+      for (const auto& [block, coefficients] : terms)
         if (block->cols() > 0)
           gemm(false, false, size, cols, block->cols(), 1.0, block->data() + begin, block->rows(),
                coefficients->data(), coefficients->rows(), 1.0, out.data(), size);
