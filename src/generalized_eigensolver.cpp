@@ -300,9 +300,6 @@ public:
     const auto* perm = static_cast<const SuiteSparse_long*>(L->Perm);
     return std::vector<Eigen::Index>(perm, perm + L->n);
   }
-  ~CholmodFactor() override
-  {
-  }
 
 private:
   /// A CHOLMOD header over a column-major block (no copy).
