@@ -5,6 +5,7 @@
 
 #include "heat_kernel_pairs.h"
 #include "radius_rows.h"
+#include "weighted_squared_differences.h"
 
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
@@ -872,23 +873,24 @@ heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd&
                                                                   HeatKernelPairs::Attributes& a, int u) {
     pairs.gather(c, a);
     double* acc = partial.col(u).data();
+    // A point's accepted pairs first, then one call of the vector kernel for all of them.
+    thread_local std::vector<const double*> partners;
+    thread_local std::vector<double> weights;
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       const int i = grid.pointAt(si);
       const double area_i = pairs.area(si);
-      const double* hi = rows.col(si).data();
       c.distances(grid, si);
       c.within(r2, si);
+      partners.clear();
+      weights.clear();
       for (const int k : c.hits) {
-        const double d2 = c.d2[k];
         if (c.index[k] <= i || !pairs.coupled(c, a, si, k))
           continue;
-        const double w = pairs.weight(a, si, k, area_i, d2);
-        const double* hj = rows.col(c.position[k]).data();
-        for (Eigen::Index v = 0; v < n; ++v) {
-          const double e = hi[v] - hj[v];
-          acc[v] += w * (e * e);
-        }
+        weights.push_back(pairs.weight(a, si, k, area_i, c.d2[k]));
+        partners.push_back(rows.col(c.position[k]).data());
       }
+      detail::addWeightedSquaredDifferences(rows.col(si).data(), partners.data(), weights.data(), weights.size(), n,
+                                            acc);
     }
   }, &pair_progress);
   Eigen::VectorXd forms = Eigen::VectorXd::Zero(n);

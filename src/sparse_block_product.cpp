@@ -1,14 +1,13 @@
 /*
  * pcl_pbmh (internal): the kernel of symmetricTimesBlock() (sparse_block_product.h).
  *
- * Why its own translation unit: the project is built without -march flags (PCL's Eigen ABI, see
- * CMakeLists.txt), so a plain build runs this loop - a third of the LOBPCG's time at 250,000
- * random points - with SSE2's two-lane multiplies and adds. The row kernel below is plain C++
- * (no Eigen types, so nothing of Eigen's ABI is compiled differently), and on x86-64 with GCC it
- * is cloned for x86-64-v4 (AVX-512), x86-64-v3 (AVX2 + FMA) and the baseline, the clone picked
- * once at load time by the CPU (GCC's target_clones).
+ * Why its own translation unit: without -march flags a plain build ran this loop - a third of the
+ * LOBPCG's time at 250,000 random points - with SSE2's two-lane multiplies and adds. The row
+ * kernel below is written on simd_lanes.h's eight-double values and compiled for several x86-64
+ * levels (PCL_PBMH_SIMD_CLONES).
  */
 #include "sparse_block_product.h"
+#include "simd_lanes.h"
 
 #include <algorithm>
 #include <cstddef>
@@ -38,14 +37,6 @@ struct SlabProduct
   Index width; ///< output columns written (<= lanes)
 };
 
-/// Eight doubles as one value (GCC's vector extension): a zmm register in the x86-64-v4 clone,
-/// two ymm in v3, four xmm in the baseline. Written this way, not as a loop over lanes, because
-/// GCC 12 vectorised such a loop across the nonzeros instead (emulated gathers): half this form's
-/// speed (250,000 banded rows of 281 nonzeros, 100 columns, 2 threads: 1.33 s against 0.69 s).
-typedef double Lanes8 __attribute__((vector_size(64)));
-/// The same, for loads from a slab row (aligned to 8 bytes only).
-typedef double Lanes8Unaligned __attribute__((vector_size(64), aligned(8)));
-
 /// Rows order[begin .. end) of the slab product, Lanes values per point, summed in S's storage
 /// order (the same bits whatever the traversal). Inlined into each clone below, so its vector
 /// operations are compiled for that clone's instruction set.
@@ -70,12 +61,6 @@ slabRows(const SlabProduct& p, Index begin, Index end)
       p.Y[c + j * p.ldy] = y[j / 8][j % 8];
   }
 }
-
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
-#define PCL_PBMH_SIMD_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#else
-#define PCL_PBMH_SIMD_CLONES
-#endif
 
 PCL_PBMH_SIMD_CLONES void
 slabRowsOfWidth(int lanes, const SlabProduct& p, Index begin, Index end)

@@ -17,6 +17,7 @@ endforeach()
 target_include_directories(test_coarse_space PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_include_directories(test_radius_graph PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_include_directories(test_sparse_block_product PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_include_directories(test_weighted_squared_differences PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 # ---- package checks (ctest scripts, not GoogleTest) ----
 # package.xml: well-formed REP 149 format 3 and the same version as project(VERSION).
