@@ -576,41 +576,63 @@ enum class PathOutcome {
   kNotApplicable, ///< S is not a weighted-graph Laplacian, n > band_size, or sparsifying saves too little
 };
 
-/// Start block of the LOBPCG from the coarse space (coarse_space.h): the m lowest eigenvectors of
-/// the aggregates' pencil (solveSmallestEigenpairs itself, default method, kStartTolerance),
-/// constant on each aggregate, then kCoarseSmoothingSteps steps X := T M X with the preconditioner's
-/// factor T. Counts the smoothing solves in result.operations and the coarse solve's Lanczos runs
-/// in result.lanczos_runs.
+/// The coarse pencil's m lowest eigenvectors (coarse_space.h: solveSmallestEigenpairs itself,
+/// default method, kStartTolerance), the first half of the LOBPCG's coarse start. It needs S and
+/// the aggregates but not the preconditioner's factor, so solvePreconditionedLobpcg() runs it
+/// beside the factorisation.
+struct CoarsePencil
+{
+  std::vector<int> aggregate; ///< aggregate of each of the N rows
+  Eigen::MatrixXd vectors;    ///< count x m
+  int lanczos_runs = 0;
+};
+
 bool
-coarseStartVectors(const SparseMatrix& S, const Eigen::VectorXd& mass, std::vector<int> aggregate, int count,
-                   const ShiftedFactor& factor, int m, const EigenSolverOptions& options, EigenSolverResult& result,
-                   Eigen::MatrixXd& start, std::string& error)
+solveCoarsePencil(const SparseMatrix& S, const Eigen::VectorXd& mass, std::vector<int> aggregate, int count, int m,
+                  const EigenSolverOptions& options, CoarsePencil& pencil, std::string& error)
 {
   detail::CoarseSpace coarse;
   detail::projectOntoAggregates(S, mass, std::move(aggregate), count, coarse);
-  EigenSolverOptions coarse_options = options; // factorisation, memory limit, block size
+  EigenSolverOptions coarse_options = options; // memory limit, block size
   coarse_options.method = EigenMethod::kAutomatic;
   coarse_options.tolerance = kStartTolerance;
   coarse_options.max_iterations = kStartRestarts;
   coarse_options.progress = nullptr; // its stages would read as the fine solve's
+  // Eigen's factorisation (its own AMD ordering), not CHOLMOD's METIS: this runs while the fine
+  // factor is ordered by METIS, and METIS 5.1 keeps its random state in process-wide statics
+  // (GKlib), so two METIS calls at once would make both orders depend on timing. The pencil is
+  // 20-120x smaller than S (250,000 random points: 4,384 rows, 18 nonzeros per row), where the
+  // simplicial factorisation costs little.
+  coarse_options.factorization = Factorization::kEigenSimplicial;
   EigenSolverResult coarse_result;
   if (!solveSmallestEigenpairs(coarse.stiffness, coarse.mass, m, coarse_options, coarse_result, error)) {
     error = "eigen start vectors (coarse pencil of " + std::to_string(count) + " aggregates): " + error;
     return false;
   }
-  result.lanczos_runs = coarse_result.lanczos_runs;
-  releaseStorage(coarse.stiffness);
-  start.resize(S.rows(), m);
+  pencil.aggregate = std::move(coarse.aggregate);
+  pencil.vectors = std::move(coarse_result.vectors);
+  pencil.lanczos_runs = coarse_result.lanczos_runs;
+  return true;
+}
+
+/// The coarse start's second half: the pencil's eigenvectors constant on each aggregate, then
+/// kCoarseSmoothingSteps steps X := T M X with the preconditioner's factor T. Counts the smoothing
+/// solves in result.operations.
+void
+smoothCoarseStart(const CoarsePencil& pencil, const Eigen::VectorXd& mass, const ShiftedFactor& factor,
+                  EigenSolverResult& result, Eigen::MatrixXd& start)
+{
+  const Eigen::Index N = mass.size(), m = pencil.vectors.cols();
+  start.resize(N, m);
 #pragma omp parallel for schedule(static)
-  for (Eigen::Index i = 0; i < S.rows(); ++i)
-    start.row(i) = coarse_result.vectors.row(coarse.aggregate[static_cast<std::size_t>(i)]);
+  for (Eigen::Index i = 0; i < N; ++i)
+    start.row(i) = pencil.vectors.row(pencil.aggregate[static_cast<std::size_t>(i)]);
   Eigen::MatrixXd right_hand_side;
   for (int step = 0; step < kCoarseSmoothingSteps; ++step) {
     right_hand_side = mass.asDiagonal() * start;
     factor.solve(right_hand_side, start);
-    result.operations += m;
+    result.operations += static_cast<int>(m);
   }
-  return true;
 }
 
 /// The kPreconditionedLobpcg path (see EigenMethod): sparsify, factorise the sparsified S - sigma M,
@@ -637,19 +659,44 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
   const bool coarse_start = aggregates >= kAggregatesPerStartColumn * m;
   if (only_with_coarse_start && !coarse_start)
     return PathOutcome::kNotApplicable;
-  SparseMatrix lower;
-  detail::sparsifyLaplacian(S, strong, lower);
-  const double kept = 2.0 * static_cast<double>(lower.nonZeros()) - static_cast<double>(N);
+  FactorMatrix K;
+  detail::sparsifyLaplacian(S, strong, K);
+  const double kept = 2.0 * static_cast<double>(K.nonZeros()) - static_cast<double>(N);
   if (kept > kMostKeptShare * static_cast<double>(S.nonZeros()))
     return PathOutcome::kNotApplicable;
-  FactorMatrix K = lower;
-  releaseStorage(lower);
   K.diagonal() -= sigma * mass;
   const std::unique_ptr<ShiftedFactor> factor = makeShiftedFactor(options.factorization);
   const FactorBudget budget{preconditionedPathBytes(static_cast<double>(N), static_cast<double>(S.nonZeros()), n),
                             static_cast<double>(options.memory_limit_bytes)};
-  if (!factor->factorize(K, FactorisationProgress(options), budget, error))
-    return PathOutcome::kFailed;
+  // The coarse pencil is solved on a second thread while the factorisation runs: METIS's ordering
+  // is single-threaded (5 of the 9 s at 250,000 random points), and CHOLMOD's numeric
+  // factorisation took as long on one BLAS thread as on two (4.5-5.2 s either way there). Both
+  // run with one OpenMP and one BLAS thread, so neither result depends on the thread counts or
+  // on which finishes first. Without a second thread the pencil is solved after the factor.
+  CoarsePencil pencil;
+  std::string pencil_error;
+  bool pencil_solved = false;
+  {
+    const detail::SingleThreadedBlas single_threaded(coarse_start);
+    std::future<bool> concurrent_pencil;
+    if (coarse_start) {
+      try {
+        concurrent_pencil = std::async(std::launch::async, [&] {
+          omp_set_num_threads(1); // this thread's own OpenMP setting
+          return solveCoarsePencil(S, mass, std::move(aggregate), aggregates, m, options, pencil, pencil_error);
+        });
+      }
+      catch (const std::system_error&) {
+      }
+    }
+    const bool factorised = factor->factorize(K, FactorisationProgress(options), budget, error);
+    if (concurrent_pencil.valid())
+      pencil_solved = concurrent_pencil.get(); // rethrows what the pencil's solve threw (std::bad_alloc)
+    else if (coarse_start && factorised)
+      pencil_solved = solveCoarsePencil(S, mass, std::move(aggregate), aggregates, m, options, pencil, pencil_error);
+    if (!factorised)
+      return PathOutcome::kFailed;
+  }
   releaseStorage(K);
   result.factor_nonzeros = factor->nonzeros();
   result.factorization_seconds = secondsSince(start);
@@ -659,9 +706,12 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
     options.progress(0.0, "eigen start vectors", options.progress_user);
   Eigen::MatrixXd start_vectors;
   if (coarse_start) {
-    if (!coarseStartVectors(S, mass, std::move(aggregate), aggregates, *factor, m, options, result, start_vectors,
-                            error))
+    if (!pencil_solved) {
+      error = pencil_error;
       return PathOutcome::kFailed;
+    }
+    result.lanczos_runs = pencil.lanczos_runs;
+    smoothCoarseStart(pencil, mass, *factor, result, start_vectors);
     result.start_aggregates = aggregates;
   }
   else {

@@ -39,9 +39,10 @@ StrongEdges::build(const Eigen::SparseMatrix<double>& stiffness, const Eigen::Ve
   return true;
 }
 
+template <typename StorageIndex>
 void
 sparsifyLaplacian(const Eigen::SparseMatrix<double>& stiffness, const StrongEdges& kept,
-                  Eigen::SparseMatrix<double>& lower)
+                  Eigen::SparseMatrix<double, Eigen::ColMajor, StorageIndex>& lower)
 {
   using Index = Eigen::Index;
   using Iterator = Eigen::SparseMatrix<double>::InnerIterator;
@@ -59,13 +60,13 @@ sparsifyLaplacian(const Eigen::SparseMatrix<double>& stiffness, const StrongEdge
   }
   for (Index c = 0; c < N; ++c)
     counts[static_cast<std::size_t>(c) + 1] += counts[static_cast<std::size_t>(c)];
-  lower = Eigen::SparseMatrix<double>(N, N);
+  lower = Eigen::SparseMatrix<double, Eigen::ColMajor, StorageIndex>(N, N);
   lower.resizeNonZeros(counts.back());
-  int* outer = lower.outerIndexPtr();
-  int* inner = lower.innerIndexPtr();
+  StorageIndex* outer = lower.outerIndexPtr();
+  StorageIndex* inner = lower.innerIndexPtr();
   double* values = lower.valuePtr();
   for (Index c = 0; c <= N; ++c)
-    outer[c] = static_cast<int>(counts[static_cast<std::size_t>(c)]);
+    outer[c] = static_cast<StorageIndex>(counts[static_cast<std::size_t>(c)]);
 #pragma omp parallel for schedule(static)
   for (Index c = 0; c < N; ++c) {
     Index k = counts[static_cast<std::size_t>(c)];
@@ -77,14 +78,20 @@ sparsifyLaplacian(const Eigen::SparseMatrix<double>& stiffness, const StrongEdge
       else if (!kept(it.row(), c, it.value()))
         d += it.value();
       else if (it.row() > c) {
-        inner[k] = static_cast<int>(it.row());
+        inner[k] = static_cast<StorageIndex>(it.row());
         values[k++] = it.value();
       }
     }
-    inner[diagonal] = static_cast<int>(c);
+    inner[diagonal] = static_cast<StorageIndex>(c);
     values[diagonal] = d;
   }
 }
+
+template void
+sparsifyLaplacian<int>(const Eigen::SparseMatrix<double>&, const StrongEdges&, Eigen::SparseMatrix<double>&);
+template void
+sparsifyLaplacian<long>(const Eigen::SparseMatrix<double>&, const StrongEdges&,
+                        Eigen::SparseMatrix<double, Eigen::ColMajor, long>&);
 
 } // namespace detail
 } // namespace pcl_pbmh

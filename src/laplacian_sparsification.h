@@ -59,11 +59,14 @@ private:
  *
  * \param[in] stiffness S, N x N, symmetric, full storage
  * \param[in] strong S's strong edges (built from the same S)
- * \param[out] lower lower triangle of S_n
+ * \param[out] lower lower triangle of S_n. StorageIndex: int, or long (CHOLMOD's 64-bit index,
+ *             written directly: Eigen's conversion between index types took 0.5 s for the 4.4e6
+ *             entries at 250,000 random points, longer than sparsifying)
  */
+template <typename StorageIndex>
 void
 sparsifyLaplacian(const Eigen::SparseMatrix<double>& stiffness, const StrongEdges& strong,
-                  Eigen::SparseMatrix<double>& lower);
+                  Eigen::SparseMatrix<double, Eigen::ColMajor, StorageIndex>& lower);
 
 } // namespace detail
 } // namespace pcl_pbmh
