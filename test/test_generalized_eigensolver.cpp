@@ -620,6 +620,31 @@ TEST(GeneralizedEigensolver, PreconditionedLobpcgFromACoarseStartMatchesTheDirec
   }
 }
 
+// The coarse pencil is solved on a second thread while the preconditioner is factorised: the
+// result must not depend on which finishes first, nor on the OpenMP thread count.
+TEST(GeneralizedEigensolver, PreconditionedLobpcgWithItsConcurrentCoarseStartIsBitReproducible)
+{
+  Eigen::SparseMatrix<double> S;
+  Eigen::VectorXd mass;
+  torusHeatKernelPencil(120, S, mass, true);
+  const EigenSolverOptions options = sparseOptions(EigenMethod::kPreconditionedLobpcg);
+  const int threads = omp_get_max_threads();
+  std::vector<EigenSolverResult> runs;
+  for (const int t : {threads, 1, threads, 2}) {
+    omp_set_num_threads(t);
+    EigenSolverResult result;
+    std::string error;
+    ASSERT_TRUE(solveSmallestEigenpairs(S, mass, 21, options, result, error)) << error;
+    EXPECT_GT(result.start_aggregates, 0) << "the coarse start was not taken";
+    runs.push_back(std::move(result));
+  }
+  omp_set_num_threads(threads);
+  for (std::size_t r = 1; r < runs.size(); ++r) {
+    EXPECT_TRUE(runs[r].eigenvalues == runs[0].eigenvalues) << "run " << r;
+    EXPECT_TRUE(runs[r].vectors == runs[0].vectors) << "run " << r;
+  }
+}
+
 // Point order: the same pencil with its rows in a random order (as a cloud in random point order
 // gives) has the same LOBPCG eigenpairs, permuted, to the solver's tolerance (the aggregates, the
 // elimination order and so the rounding differ).
