@@ -28,6 +28,9 @@ extern "C" void
 dgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k, const double* alpha,
        const double* a, const int* lda, const double* b, const int* ldb, const double* beta, double* c, const int* ldc,
        std::size_t transa_length, std::size_t transb_length);
+extern "C" void
+dsyrk_(const char* uplo, const char* trans, const int* n, const int* k, const double* alpha, const double* a,
+       const int* lda, const double* beta, double* c, const int* ldc, std::size_t uplo_length, std::size_t trans_length);
 
 namespace pcl_pbmh {
 namespace detail {
@@ -85,6 +88,42 @@ chunkedInnerProducts(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ve
     C += p;
 }
 
+/// C = A^T diag(w) A for w >= 0 (w null: A^T A): per chunk, the lower triangle of B^T B with
+/// B = diag(sqrt(w)) A (one dsyrk, half a dgemm's multiply-adds), the partials added in chunk
+/// order, the upper triangle mirrored (C is exactly symmetric).
+inline void
+chunkedGram(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::VectorXd* w, Eigen::MatrixXd& C)
+{
+  const Eigen::Index k = A.cols(), rows = A.rows(), chunks = (rows + kBlasChunkRows - 1) / kBlasChunkRows;
+  C.setZero(k, k);
+  if (k == 0 || rows == 0)
+    return;
+  std::vector<Eigen::MatrixXd> partial(static_cast<std::size_t>(chunks));
+#pragma omp parallel
+  {
+    Eigen::MatrixXd scaled; // the chunk of diag(sqrt(w)) A
+#pragma omp for schedule(dynamic, 1)
+    for (Eigen::Index c = 0; c < chunks; ++c) {
+      const Eigen::Index begin = c * kBlasChunkRows, size = std::min(kBlasChunkRows, rows - begin);
+      const double* a = A.data() + begin;
+      Eigen::Index lda = A.outerStride();
+      if (w) {
+        scaled = w->segment(begin, size).cwiseSqrt().asDiagonal() * A.middleRows(begin, size);
+        a = scaled.data();
+        lda = size;
+      }
+      Eigen::MatrixXd& p = partial[static_cast<std::size_t>(c)];
+      p.setZero(k, k); // dsyrk writes the lower triangle only
+      const int n = static_cast<int>(k), depth = static_cast<int>(size), ia = static_cast<int>(lda), ic = n;
+      const double one = 1.0, zero = 0.0;
+      dsyrk_("L", "T", &n, &depth, &one, a, &ia, &zero, p.data(), &ic, 1, 1);
+    }
+  }
+  for (const Eigen::MatrixXd& p : partial)
+    C += p;
+  C.triangularView<Eigen::StrictlyUpper>() = C.transpose();
+}
+
 } // namespace blas_detail
 
 /// C = A^T B (A: N x m, B: N x b).
@@ -101,6 +140,13 @@ blasWeightedInnerProducts(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eige
                           const Eigen::Ref<const Eigen::MatrixXd>& B, Eigen::MatrixXd& C)
 {
   blas_detail::chunkedInnerProducts(A, &w, B, C);
+}
+
+/// G = A^T diag(w) A (A: N x k; w: N weights >= 0, e.g. the mass), exactly symmetric.
+inline void
+blasWeightedGram(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::VectorXd& w, Eigen::MatrixXd& G)
+{
+  blas_detail::chunkedGram(A, &w, G);
 }
 
 /// Y = alpha A X + beta Y (A: N x m, X: m x b, Y: N x b, already sized), chunk of rows by chunk

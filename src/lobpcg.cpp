@@ -50,7 +50,7 @@ svqb(MatrixXd& Z, const VectorXd& mass)
   if (Z.cols() == 0)
     return 0;
   MatrixXd G;
-  blasWeightedInnerProducts(Z, mass, Z, G);
+  blasWeightedGram(Z, mass, G);
   VectorXd scale(G.rows());
   for (Index i = 0; i < G.rows(); ++i)
     scale(i) = G(i, i) > 0.0 ? 1.0 / std::sqrt(G(i, i)) : 0.0;
@@ -81,7 +81,7 @@ orthonormalizeWithImage(MatrixXd& Y, MatrixXd* AY, const VectorXd& mass)
   if (Y.cols() == 0)
     return true;
   MatrixXd G;
-  blasWeightedInnerProducts(Y, mass, Y, G);
+  blasWeightedGram(Y, mass, G);
   Eigen::LLT<MatrixXd> llt(G);
   if (llt.info() == Eigen::Success) {
     const VectorXd d = llt.matrixL().toDenseMatrix().diagonal();
@@ -342,7 +342,7 @@ lobpcgSmallest(const BlockOperator& stiffness, const BlockOperator& precondition
   for (MatrixXd* block : {&P, &AP, &W, &AW})
     block->resize(0, 0);
   MatrixXd G, H;
-  blasWeightedInnerProducts(X.leftCols(nev), mass, X.leftCols(nev), G);
+  blasWeightedGram(X.leftCols(nev), mass, G);
   blasInnerProducts(X.leftCols(nev), AX.leftCols(nev), H);
   AX.resize(0, 0);
   Eigen::GeneralizedSelfAdjointEigenSolver<MatrixXd> eig(0.5 * (H + H.transpose()), 0.5 * (G + G.transpose()));
