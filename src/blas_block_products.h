@@ -54,73 +54,75 @@ gemm(bool transpose_a, bool transpose_b, Eigen::Index m, Eigen::Index n, Eigen::
 
 namespace blas_detail {
 
-/// C = A^T diag(w) B (w null: A^T B), chunk of rows by chunk of rows on OpenMP threads, each
-/// chunk's product in its own partial matrix, the partials added in chunk order.
-inline void
-chunkedInnerProducts(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::VectorXd* w,
-                     const Eigen::Ref<const Eigen::MatrixXd>& B, Eigen::MatrixXd& C)
+/// C (result_rows x result_cols) = the sum over the fixed chunks of `rows` rows of
+/// product(begin, size, scratch, partial), which writes its chunk's partial (sized by the caller)
+/// and may use a per-thread scratch matrix. The chunks run on the OpenMP threads; the partials are
+/// added in chunk order, so C does not depend on the thread count or the schedule.
+template <typename ChunkProduct>
+void
+sumOverChunks(Eigen::Index rows, Eigen::Index result_rows, Eigen::Index result_cols, Eigen::MatrixXd& C,
+              ChunkProduct product)
 {
-  C.setZero(A.cols(), B.cols());
-  const Eigen::Index rows = A.rows(), chunks = (rows + kBlasChunkRows - 1) / kBlasChunkRows;
+  C.setZero(result_rows, result_cols);
+  const Eigen::Index chunks = (rows + kBlasChunkRows - 1) / kBlasChunkRows;
   if (C.size() == 0 || rows == 0)
     return;
   std::vector<Eigen::MatrixXd> partial(static_cast<std::size_t>(chunks));
 #pragma omp parallel
   {
-    Eigen::MatrixXd weighted; // the chunk of diag(w) B
+    Eigen::MatrixXd scratch;
 #pragma omp for schedule(dynamic, 1)
     for (Eigen::Index c = 0; c < chunks; ++c) {
       const Eigen::Index begin = c * kBlasChunkRows, size = std::min(kBlasChunkRows, rows - begin);
-      const double* b = B.data() + begin;
-      Eigen::Index ldb = B.outerStride();
-      if (w) {
-        weighted = w->segment(begin, size).asDiagonal() * B.middleRows(begin, size);
-        b = weighted.data();
-        ldb = size;
-      }
       Eigen::MatrixXd& p = partial[static_cast<std::size_t>(c)];
-      p.resize(A.cols(), B.cols());
-      gemm(true, false, A.cols(), B.cols(), size, 1.0, A.data() + begin, A.outerStride(), b, ldb, 0.0, p.data(),
-           p.rows());
+      p.resize(result_rows, result_cols);
+      product(begin, size, scratch, p);
     }
   }
   for (const Eigen::MatrixXd& p : partial)
     C += p;
 }
 
+/// C = A^T diag(w) B (w null: A^T B), one dgemm per chunk (the scratch holds the chunk of
+/// diag(w) B).
+inline void
+chunkedInnerProducts(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::VectorXd* w,
+                     const Eigen::Ref<const Eigen::MatrixXd>& B, Eigen::MatrixXd& C)
+{
+  sumOverChunks(A.rows(), A.cols(), B.cols(), C,
+                [&](Eigen::Index begin, Eigen::Index size, Eigen::MatrixXd& weighted, Eigen::MatrixXd& p) {
+                  const double* b = B.data() + begin;
+                  Eigen::Index ldb = B.outerStride();
+                  if (w) {
+                    weighted = w->segment(begin, size).asDiagonal() * B.middleRows(begin, size);
+                    b = weighted.data();
+                    ldb = size;
+                  }
+                  gemm(true, false, A.cols(), B.cols(), size, 1.0, A.data() + begin, A.outerStride(), b, ldb, 0.0,
+                       p.data(), p.rows());
+                });
+}
+
 /// C = A^T diag(w) A for w >= 0 (w null: A^T A): per chunk, the lower triangle of B^T B with
-/// B = diag(sqrt(w)) A (one dsyrk, half a dgemm's multiply-adds), the partials added in chunk
-/// order, the upper triangle mirrored (C is exactly symmetric).
+/// B = diag(sqrt(w)) A (one dsyrk, half a dgemm's multiply-adds; the scratch holds B's chunk),
+/// then the upper triangle mirrored (C is exactly symmetric).
 inline void
 chunkedGram(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::VectorXd* w, Eigen::MatrixXd& C)
 {
-  const Eigen::Index k = A.cols(), rows = A.rows(), chunks = (rows + kBlasChunkRows - 1) / kBlasChunkRows;
-  C.setZero(k, k);
-  if (k == 0 || rows == 0)
-    return;
-  std::vector<Eigen::MatrixXd> partial(static_cast<std::size_t>(chunks));
-#pragma omp parallel
-  {
-    Eigen::MatrixXd scaled; // the chunk of diag(sqrt(w)) A
-#pragma omp for schedule(dynamic, 1)
-    for (Eigen::Index c = 0; c < chunks; ++c) {
-      const Eigen::Index begin = c * kBlasChunkRows, size = std::min(kBlasChunkRows, rows - begin);
-      const double* a = A.data() + begin;
-      Eigen::Index lda = A.outerStride();
-      if (w) {
-        scaled = w->segment(begin, size).cwiseSqrt().asDiagonal() * A.middleRows(begin, size);
-        a = scaled.data();
-        lda = size;
-      }
-      Eigen::MatrixXd& p = partial[static_cast<std::size_t>(c)];
-      p.setZero(k, k); // dsyrk writes the lower triangle only
-      const int n = static_cast<int>(k), depth = static_cast<int>(size), ia = static_cast<int>(lda), ic = n;
-      const double one = 1.0, zero = 0.0;
-      dsyrk_("L", "T", &n, &depth, &one, a, &ia, &zero, p.data(), &ic, 1, 1);
+  const Eigen::Index k = A.cols();
+  sumOverChunks(A.rows(), k, k, C, [&](Eigen::Index begin, Eigen::Index size, Eigen::MatrixXd& scaled, Eigen::MatrixXd& p) {
+    const double* a = A.data() + begin;
+    Eigen::Index lda = A.outerStride();
+    if (w) {
+      scaled = w->segment(begin, size).cwiseSqrt().asDiagonal() * A.middleRows(begin, size);
+      a = scaled.data();
+      lda = size;
     }
-  }
-  for (const Eigen::MatrixXd& p : partial)
-    C += p;
+    p.setZero(); // dsyrk writes the lower triangle only
+    const int n = static_cast<int>(k), depth = static_cast<int>(size), ia = static_cast<int>(lda), ic = n;
+    const double one = 1.0, zero = 0.0;
+    dsyrk_("L", "T", &n, &depth, &one, a, &ia, &zero, p.data(), &ic, 1, 1);
+  });
   C.triangularView<Eigen::StrictlyUpper>() = C.transpose();
 }
 
