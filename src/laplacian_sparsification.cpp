@@ -87,8 +87,7 @@ sparsifyLaplacian(const Eigen::SparseMatrix<double>& stiffness, const StrongEdge
   }
 }
 
-template void
-sparsifyLaplacian<int>(const Eigen::SparseMatrix<double>&, const StrongEdges&, Eigen::SparseMatrix<double>&);
+// The one index type the library uses (CHOLMOD's SuiteSparse_long on Linux).
 template void
 sparsifyLaplacian<long>(const Eigen::SparseMatrix<double>&, const StrongEdges&,
                         Eigen::SparseMatrix<double, Eigen::ColMajor, long>&);

@@ -59,9 +59,9 @@ private:
  *
  * \param[in] stiffness S, N x N, symmetric, full storage
  * \param[in] strong S's strong edges (built from the same S)
- * \param[out] lower lower triangle of S_n. StorageIndex: int, or long (CHOLMOD's 64-bit index,
- *             written directly: Eigen's conversion between index types took 0.5 s for the 4.4e6
- *             entries at 250,000 random points, longer than sparsifying)
+ * \param[out] lower lower triangle of S_n. StorageIndex: instantiated for long, CHOLMOD's 64-bit
+ *             index on Linux (written directly: Eigen's conversion from an int matrix took 0.5 s
+ *             for the 4.4e6 entries at 250,000 random points, longer than sparsifying)
  */
 template <typename StorageIndex>
 void
