@@ -671,8 +671,9 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
   // The coarse pencil is solved on a second thread while the factorisation runs: METIS's ordering
   // is single-threaded (5 of the 9 s at 250,000 random points), and CHOLMOD's numeric
   // factorisation took as long on one BLAS thread as on two (4.5-5.2 s either way there). Both
-  // run with one OpenMP and one BLAS thread, so neither result depends on the thread counts or
-  // on which finishes first. Without a second thread the pencil is solved after the factor.
+  // run with one BLAS thread and the pencil with one OpenMP thread, so neither result depends on
+  // the thread counts or on which finishes first. Without a second thread the pencil is solved
+  // after the factor (same bits: the pencil's solve does not depend on the OpenMP thread count).
   CoarsePencil pencil;
   std::string pencil_error;
   bool pencil_solved = false;
