@@ -677,6 +677,9 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
   CoarsePencil pencil;
   std::string pencil_error;
   bool pencil_solved = false;
+  const auto solve_pencil = [&] {
+    return solveCoarsePencil(S, mass, std::move(aggregate), aggregates, m, options, pencil, pencil_error);
+  };
   {
     const detail::SingleThreadedBlas single_threaded(coarse_start);
     std::future<bool> concurrent_pencil;
@@ -684,7 +687,7 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
       try {
         concurrent_pencil = std::async(std::launch::async, [&] {
           omp_set_num_threads(1); // this thread's own OpenMP setting
-          return solveCoarsePencil(S, mass, std::move(aggregate), aggregates, m, options, pencil, pencil_error);
+          return solve_pencil();
         });
       }
       catch (const std::system_error&) {
@@ -694,7 +697,7 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
     if (concurrent_pencil.valid())
       pencil_solved = concurrent_pencil.get(); // rethrows what the pencil's solve threw (std::bad_alloc)
     else if (coarse_start && factorised)
-      pencil_solved = solveCoarsePencil(S, mass, std::move(aggregate), aggregates, m, options, pencil, pencil_error);
+      pencil_solved = solve_pencil();
     if (!factorised)
       return PathOutcome::kFailed;
   }
