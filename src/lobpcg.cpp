@@ -4,6 +4,8 @@
  * State between iterations: X (N x m, M-orthonormal Ritz vectors), AX = S X, the Ritz values, and
  * P (the previous update directions of the columns that were still active). AX is carried along by
  * the same linear combinations as X, so S is applied once per iteration, to the new directions only.
+ * W and P (and S W, S P) are never normalised in place: their normalising transforms travel with
+ * the Rayleigh-Ritz coefficients (ImplicitOrthonormalization).
  */
 #include "lobpcg.h"
 #include "blas_block_products.h"
@@ -72,42 +74,68 @@ svqb(MatrixXd& Z, const VectorXd& mass)
   return kept;
 }
 
-/// M-orthonormalise Y (N x k) by Cholesky QR, applying the same transform to AY = S Y; SVQB (which
-/// drops dependent directions, recomputing AY) where the Gram matrix is too badly conditioned.
-/// Returns false if SVQB was needed: AY then has to be recomputed by the caller.
-bool
-orthonormalizeWithImage(MatrixXd& Y, MatrixXd* AY, const VectorXd& mass)
+/// A block Y (N x k) M-orthonormalised implicitly: Y T has the Gram matrix I. The transform is
+/// only ever applied to small matrices (the Rayleigh-Ritz blocks and coefficients), never to Y or
+/// S Y themselves: that saves 3 k^2 multiply-adds per row and iteration (W, P and S P), ~12 % of
+/// the iteration's dense work at n = 100.
+struct ImplicitOrthonormalization
 {
-  if (Y.cols() == 0)
-    return true;
-  MatrixXd G;
-  blasWeightedGram(Y, mass, G);
-  Eigen::LLT<MatrixXd> llt(G);
-  if (llt.info() == Eigen::Success) {
-    const VectorXd d = llt.matrixL().toDenseMatrix().diagonal();
-    if (d.minCoeff() > 1e-6 * d.maxCoeff()) {
-      const MatrixXd inverse = llt.matrixU().solve(MatrixXd::Identity(Y.cols(), Y.cols()));
-      transformInPlace(Y, inverse);
-      if (AY)
-        transformInPlace(*AY, inverse);
-      return true;
-    }
-  }
-  svqb(Y, mass);
-  return false;
+  Eigen::MatrixXd gram;      ///< k x k: Y^T M Y
+  Eigen::MatrixXd transform; ///< k x k upper triangular T = D L^-T, D = diag(gram)^-1/2, L L^T = D gram D
+};
+
+/// The implicit normalisation of a block that is already M-orthonormal (after SVQB).
+ImplicitOrthonormalization
+identityNormalization(Index k)
+{
+  return {MatrixXd::Identity(k, k), MatrixXd::Identity(k, k)};
 }
 
-/// Rayleigh-Ritz of S on [X, W, P] (X M-orthonormal Ritz vectors, X^T S X = diag(values); W and
-/// P each M-orthonormal, W roughly M-orthogonal to X): the generalized projected problem with the
-/// computed Gram matrix (not assumed to be I off its diagonal blocks). On output C holds the m
-/// smallest Ritz vectors' coefficients, rows in the order X, W, P. Returns false when the Gram
-/// matrix is not safely positive definite (the caller then drops P).
+/// Cholesky of the diagonally scaled Gram matrix of Y (column scales differ by orders of magnitude:
+/// the preconditioned residuals shrink at different rates). Returns false where Y is too close to
+/// rank deficient for it (the Cholesky factor's diagonal below 1e-6 of its largest, i.e. a
+/// condition number of the scaled Gram matrix near 1e12): the caller then uses SVQB, which drops
+/// the dependent directions explicitly.
+bool
+implicitOrthonormalization(const MatrixXd& Y, const VectorXd& mass, ImplicitOrthonormalization& result)
+{
+  const Index k = Y.cols();
+  if (k == 0) {
+    result = identityNormalization(0);
+    return true;
+  }
+  blasWeightedGram(Y, mass, result.gram);
+  VectorXd scale(k);
+  for (Index i = 0; i < k; ++i) {
+    if (!(result.gram(i, i) > 0.0))
+      return false;
+    scale(i) = 1.0 / std::sqrt(result.gram(i, i));
+  }
+  const MatrixXd scaled = scale.asDiagonal() * result.gram * scale.asDiagonal();
+  Eigen::LLT<MatrixXd> llt(scaled);
+  if (llt.info() != Eigen::Success)
+    return false;
+  const VectorXd d = llt.matrixL().toDenseMatrix().diagonal();
+  if (!(d.minCoeff() > 1e-6 * d.maxCoeff()))
+    return false;
+  result.transform = scale.asDiagonal() * llt.matrixU().solve(MatrixXd::Identity(k, k));
+  return true;
+}
+
+/// Rayleigh-Ritz of S on [X, W T_w, P T_p] (X M-orthonormal Ritz vectors, X^T S X =
+/// diag(values); W roughly M-orthogonal to X; T_w and T_p their implicit normalisations): the
+/// generalized projected problem with the computed Gram matrix (not assumed to be I off X's
+/// block). On output C holds the m smallest Ritz vectors' coefficients on the raw blocks, rows in
+/// the order X, W, P (the normalisations folded in). Returns false when the Gram matrix is not
+/// safely positive definite (the caller then drops P).
 bool
 projectedEigenvectors(const MatrixXd& X, const VectorXd& values, const MatrixXd& W,
-                      const MatrixXd& AW, const MatrixXd& P, const MatrixXd& AP, const VectorXd& mass, MatrixXd& C,
+                      const MatrixXd& AW, const ImplicitOrthonormalization& w_norm, const MatrixXd& P,
+                      const MatrixXd& AP, const ImplicitOrthonormalization& p_norm, const VectorXd& mass, MatrixXd& C,
                       VectorXd& ritz)
 {
   const Index m = X.cols(), kw = W.cols(), kp = P.cols(), k = m + kw + kp;
+  // H and G on the raw blocks first, then the congruence T = diag(I, T_w, T_p).
   MatrixXd H = MatrixXd::Zero(k, k), G = MatrixXd::Identity(k, k), block;
   H.topLeftCorner(m, m).diagonal() = values;
   auto put = [](MatrixXd& target, Index row, Index col, const MatrixXd& value) {
@@ -121,6 +149,10 @@ projectedEigenvectors(const MatrixXd& X, const VectorXd& values, const MatrixXd&
   put(H, m, m, 0.5 * (block + block.transpose()));
   blasWeightedInnerProducts(X, mass, W, block);
   put(G, 0, m, block);
+  put(G, m, m, w_norm.gram);
+  MatrixXd T = MatrixXd::Zero(k, k);
+  T.topLeftCorner(m, m).setIdentity();
+  T.block(m, m, kw, kw) = w_norm.transform;
   if (kp > 0) {
     blasInnerProducts(X, AP, block);
     put(H, 0, m + kw, block);
@@ -132,14 +164,20 @@ projectedEigenvectors(const MatrixXd& X, const VectorXd& values, const MatrixXd&
     put(G, 0, m + kw, block);
     blasWeightedInnerProducts(W, mass, P, block);
     put(G, m, m + kw, block);
+    put(G, m + kw, m + kw, p_norm.gram);
+    T.bottomRightCorner(kp, kp) = p_norm.transform;
   }
+  H = (T.transpose() * H * T).eval();
+  G = (T.transpose() * G * T).eval();
+  H = 0.5 * (H + H.transpose()).eval();
+  G = 0.5 * (G + G.transpose()).eval();
   Eigen::LLT<MatrixXd> llt(G);
   if (llt.info() != Eigen::Success)
     return false;
   const VectorXd d = llt.matrixL().toDenseMatrix().diagonal();
   if (!(d.minCoeff() > 1e-4 * d.maxCoeff())) // condition of G above ~1e8: Ritz vectors would lose accuracy
     return false;
-  // L^-1 H L^-T, its eigenvectors U, and C = L^-T U.
+  // L^-1 H L^-T, its eigenvectors U, and C = T L^-T U.
   MatrixXd reduced = llt.matrixL().solve(H);
   reduced = llt.matrixL().solve(reduced.transpose()).eval();
   reduced = 0.5 * (reduced + reduced.transpose()).eval();
@@ -147,7 +185,7 @@ projectedEigenvectors(const MatrixXd& X, const VectorXd& values, const MatrixXd&
   if (eig.info() != Eigen::Success)
     return false;
   ritz = eig.eigenvalues().head(m);
-  C = llt.matrixU().solve(eig.eigenvectors().leftCols(m));
+  C = T * llt.matrixU().solve(eig.eigenvectors().leftCols(m));
   return true;
 }
 
@@ -298,34 +336,44 @@ lobpcgSmallest(const BlockOperator& stiffness, const BlockOperator& precondition
     MatrixXd coefficients;
     blasWeightedInnerProducts(X, mass, W, coefficients);
     blasCombineColumns(X, coefficients, -1.0, 1.0, W);
-    orthonormalizeWithImage(W, nullptr, mass);
+    // W and P are M-orthonormalised implicitly (their transforms enter the Rayleigh-Ritz and the
+    // update's coefficients); SVQB explicitly only where the Cholesky of a Gram matrix is unsafe.
+    ImplicitOrthonormalization w_norm, p_norm;
+    if (!implicitOrthonormalization(W, mass, w_norm)) {
+      svqb(W, mass);
+      w_norm = identityNormalization(W.cols());
+    }
     if (W.cols() == 0) {
       error = "LOBPCG: no new search directions (the preconditioner maps the residuals into the current basis)";
       return false;
     }
     stiffness(W, AW);
     result.stiffness_columns += static_cast<int>(W.cols());
-    if (!orthonormalizeWithImage(P, &AP, mass)) {
+    if (!implicitOrthonormalization(P, mass, p_norm)) {
+      svqb(P, mass);
+      p_norm = identityNormalization(P.cols());
       stiffness(P, AP);
       result.stiffness_columns += static_cast<int>(P.cols());
     }
     MatrixXd C;
     VectorXd ritz;
-    bool projected = projectedEigenvectors(X, values, W, AW, P, AP, mass, C, ritz);
+    bool projected = projectedEigenvectors(X, values, W, AW, w_norm, P, AP, p_norm, mass, C, ritz);
     if (!projected && P.cols() > 0) {
       // [X, W, P] is numerically dependent (P nearly in the span of X and W, as happens near
       // convergence): restart the conjugate directions.
       P.resize(N, 0);
       AP.resize(N, 0);
-      projected = projectedEigenvectors(X, values, W, AW, P, AP, mass, C, ritz);
+      p_norm = identityNormalization(0);
+      projected = projectedEigenvectors(X, values, W, AW, w_norm, P, AP, p_norm, mass, C, ritz);
     }
     if (!projected && W.cols() > 0) {
       // W itself too close to X after one pass: orthogonalise it fully and try once more.
       orthogonalizeAgainst(X, mass, W);
       svqb(W, mass);
+      w_norm = identityNormalization(W.cols());
       stiffness(W, AW);
       result.stiffness_columns += static_cast<int>(W.cols());
-      projected = projectedEigenvectors(X, values, W, AW, P, AP, mass, C, ritz);
+      projected = projectedEigenvectors(X, values, W, AW, w_norm, P, AP, p_norm, mass, C, ritz);
     }
     if (!projected) {
       error = "LOBPCG: Rayleigh-Ritz eigen solve failed (search space numerically dependent)";

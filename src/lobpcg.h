@@ -49,10 +49,13 @@ struct LobpcgResult
  *
  * Each iteration: residuals R = S X - M X Lambda of the wanted, not yet converged columns,
  * preconditioned directions W = T R, the search space [X, W, P] (P: the previous step's update
- * directions) M-orthonormalised (W and P against X by classical Gram-Schmidt twice, then among
- * themselves by SVQB, which drops directions that are numerically dependent instead of failing),
- * and Rayleigh-Ritz with S on it. Converged columns stay in X (soft locking) but get no new
- * directions. Deterministic: fixed-order dense products (chunked_products.h).
+ * directions), W M-orthogonalised against X by one classical Gram-Schmidt pass, W and P each
+ * M-orthonormalised implicitly (a triangular transform from the Cholesky factor of their
+ * diagonally scaled Gram matrix, applied to the small Rayleigh-Ritz matrices and coefficients
+ * only; explicit SVQB, which drops numerically dependent directions instead of failing, where
+ * that Cholesky is unsafe), and Rayleigh-Ritz with S on it using the computed Gram matrix.
+ * Converged columns stay in X (soft locking) but get no new directions. Deterministic:
+ * fixed-order dense products (blas_block_products.h).
  *
  * \param[in] stiffness Y = S X
  * \param[in] preconditioner Y = T X, T symmetric positive definite (~ (S - sigma M)^-1)
