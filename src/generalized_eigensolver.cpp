@@ -24,6 +24,7 @@
 #include <future>
 #include <limits>
 #include <memory>
+#include <new>
 #include <numeric>
 #include <sstream>
 #include <system_error>
@@ -553,7 +554,7 @@ constexpr int kCoarseSmoothingSteps = 2;
 /// Peak bytes of the preconditioned path besides the factor: the start phase (block Lanczos on the
 /// sparsified operator, m = n + guards pairs) or the LOBPCG phase (X and S X: 2 m; the new
 /// directions W and P with their images: 4 n; residuals and their preconditioned copy: 2 n; the
-/// product's transposed slab; the solve's N-vector per thread; the result: n), whichever is larger, plus the
+/// product's transposed input and output slabs; the solve's N-vector per thread; the result: n), whichever is larger, plus the
 /// sparsified lower triangle with 64-bit indices (bounded by kMostKeptShare of S's, 12 bytes per
 /// entry).
 double
@@ -565,8 +566,23 @@ preconditionedPathBytes(double N, double nonzeros, int n)
   const double start_phase = 2.0 * ncv + 4.0 * b;
   // The solve's N-vector per thread (its workspace E is far smaller).
   const double solve_workspace = static_cast<double>(std::max(1, omp_get_max_threads()));
-  const double lobpcg_phase = 2.0 * m + 7.0 * n + static_cast<double>(detail::kSlabColumns) + solve_workspace;
+  const double lobpcg_phase = 2.0 * m + 7.0 * n + 2.0 * static_cast<double>(detail::kSlabColumns) + solve_workspace;
   return 8.0 * N * (std::max(start_phase, lobpcg_phase) + n) + 12.0 * 0.5 * kMostKeptShare * nonzeros;
+}
+
+/// Whether the LOBPCG's products may go through a reordered copy of S (ReorderedSymmetricMatrix,
+/// 12 bytes per nonzero): only where the path's estimate with the factor and the copy stays within
+/// half the memory limit (no limit: always). The copy only saves time, so it is not made where it
+/// would bring the solve near the limit the caller allows (on the 24 GB benchmark machine with the
+/// default limit: made at 250,000 random-sphere points, not at 1,000,000, whose solve peaked at
+/// 11.5 GB without it).
+bool
+reorderedCopyFits(const FactorBudget& budget, double factor_bytes, Eigen::Index N, Eigen::Index nonzeros)
+{
+  if (budget.limit_bytes <= 0.0)
+    return true;
+  const double with_copy = budget.other_bytes + factor_bytes + detail::ReorderedSymmetricMatrix::bytesFor(N, nonzeros);
+  return with_copy <= 0.5 * budget.limit_bytes;
 }
 
 /// What solvePreconditionedLobpcg() did.
@@ -750,8 +766,22 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
   // Products with S in the factor's elimination order (a nested dissection: neighbouring rows
   // come together whatever the cloud's point order; see symmetricTimesBlock).
   const std::vector<Eigen::Index> row_order = factor->eliminationOrder();
-  const detail::BlockOperator apply_stiffness = [&S, &slabs, &row_order](const Eigen::MatrixXd& X, Eigen::MatrixXd& Y) {
-    detail::symmetricTimesBlock(S, X, Y, slabs, row_order);
+  // Through a copy of S renumbered into that order where the memory limit leaves room for it: the
+  // same bits, about twice as fast (sparse_block_product.h).
+  std::unique_ptr<detail::ReorderedSymmetricMatrix> reordered;
+  if (reorderedCopyFits(budget, kFactorBytesPerEntry * static_cast<double>(factor->nonzeros()), N, S.nonZeros())) {
+    try {
+      reordered = std::make_unique<detail::ReorderedSymmetricMatrix>(S, row_order);
+    }
+    catch (const std::bad_alloc&) {
+    }
+  }
+  const detail::BlockOperator apply_stiffness = [&S, &slabs, &row_order, &reordered](const Eigen::MatrixXd& X,
+                                                                                      Eigen::MatrixXd& Y) {
+    if (reordered)
+      detail::symmetricTimesBlock(*reordered, X, Y, slabs);
+    else
+      detail::symmetricTimesBlock(S, X, Y, slabs, row_order);
   };
   const detail::BlockOperator precondition = [&factor](const Eigen::MatrixXd& X, Eigen::MatrixXd& Y) {
     factor->solve(X, Y);

@@ -4,6 +4,7 @@
 #include <pcl_pbmh/heat_kernel_operator.h>
 
 #include "heat_kernel_pairs.h"
+#include "huge_pages.h"
 #include "radius_rows.h"
 #include "weighted_squared_differences.h"
 
@@ -22,10 +23,6 @@
 #include <vector>
 
 #include <omp.h>
-
-#if defined(__linux__)
-#include <sys/mman.h>
-#endif
 
 namespace pcl_pbmh {
 namespace {
@@ -489,25 +486,6 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
 
 namespace {
 
-/// Ask Linux for transparent huge pages on a freshly allocated, not yet touched array. Why: the
-/// fill pass writes every page of S once; with 4 KiB pages the first-touch page faults were
-/// measured at ~20 % of the assembly (0.35 s of kernel time for 184 MB at 100k points). A hint
-/// only: without THP (or on other systems) nothing changes.
-void
-adviseHugePages(void* data, std::size_t bytes)
-{
-#if defined(__linux__) && defined(MADV_HUGEPAGE)
-  const std::uintptr_t huge = std::uintptr_t(1) << 21;
-  const std::uintptr_t begin = (reinterpret_cast<std::uintptr_t>(data) + huge - 1) & ~(huge - 1);
-  const std::uintptr_t end = (reinterpret_cast<std::uintptr_t>(data) + bytes) & ~(huge - 1);
-  if (end > begin)
-    madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
-#else
-  (void)data;
-  (void)bytes;
-#endif
-}
-
 /// The pairs of the heat-kernel operator, visited without storing them: grid queries (see
 /// radius_rows.h) plus the pair rule and the weight, shared by the assembly and by
 /// detail::heatKernelQuadraticForms so that both see exactly the same pairs and weights.
@@ -761,8 +739,8 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   int* outer = op.stiffness.outerIndexPtr();
   int* inner = op.stiffness.innerIndexPtr();
   double* values = op.stiffness.valuePtr();
-  adviseHugePages(inner, sizeof(int) * static_cast<std::size_t>(column_size[N]));
-  adviseHugePages(values, sizeof(double) * static_cast<std::size_t>(column_size[N]));
+  detail::adviseHugePages(inner, sizeof(int) * static_cast<std::size_t>(column_size[N]));
+  detail::adviseHugePages(values, sizeof(double) * static_cast<std::size_t>(column_size[N]));
   for (Eigen::Index i = 0; i <= N; ++i)
     outer[i] = static_cast<int>(column_size[i]);
   // Rows of non-finite points: a zero diagonal only.

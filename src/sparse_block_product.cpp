@@ -7,10 +7,12 @@
  * levels (PCL_PBMH_SIMD_CLONES).
  */
 #include "sparse_block_product.h"
+#include "huge_pages.h"
 #include "simd_lanes.h"
 
 #include <algorithm>
 #include <cstddef>
+#include <stdexcept>
 
 namespace pcl_pbmh {
 namespace detail {
@@ -32,9 +34,7 @@ struct SlabProduct
   const double* value;
   const double* slab;
   const Index* order; ///< null: rows in index order
-  double* Y;          ///< column `first` of the output, leading dimension ldy
-  Index ldy;
-  Index width; ///< output columns written (<= lanes)
+  double* out;        ///< the output slab: row c's `lanes` sums at out + lanes * c
 };
 
 /// Rows order[begin .. end) of the slab product, Lanes values per point, summed in S's storage
@@ -57,8 +57,9 @@ slabRows(const SlabProduct& p, Index begin, Index end)
       for (int l = 0; l < kVectors; ++l)
         y[l] += v * x[l];
     }
-    for (Index j = 0; j < p.width; ++j)
-      p.Y[c + j * p.ldy] = y[j / 8][j % 8];
+    Lanes8Unaligned* out = reinterpret_cast<Lanes8Unaligned*>(p.out + static_cast<std::ptrdiff_t>(Lanes) * c);
+    for (int l = 0; l < kVectors; ++l)
+      out[l] = y[l];
   }
 }
 
@@ -85,33 +86,120 @@ lanesFor(Index width)
   return width <= 8 ? 8 : width <= 16 ? 16 : 32;
 }
 
+/// Y = S X through the slabs. The pattern in `product` works on points: its column p is summed
+/// into point p of the output slab from the input slab's points at its row indices, columns taken
+/// in product.order (null: 0 .. N - 1). Row c of X and Y is point position[c] of the slabs (null:
+/// c itself).
+void
+slabProduct(SlabProduct product, Index N, const Index* position, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
+            SlabWorkspace& workspace)
+{
+  const Index b = X.cols();
+  Y.resize(N, b);
+  Eigen::MatrixXd& Xt = workspace.transposed_input;
+  Eigen::MatrixXd& Yt = workspace.transposed_output;
+  if (Xt.rows() != kSlabColumns || Xt.cols() != N) // full-size slabs, allocated once
+    Xt.resize(kSlabColumns, N);
+  if (Yt.rows() != kSlabColumns || Yt.cols() != N)
+    Yt.resize(kSlabColumns, N);
+  product.slab = Xt.data();
+  product.out = Yt.data();
+  for (Index first = 0; first < b; first += kSlabColumns) {
+    const Index width = std::min(kSlabColumns, b - first);
+    const int lanes = lanesFor(width);
+    // The slab: `lanes` values per point, contiguous; lanes beyond the block are summed and
+    // dropped: keep them finite. Filled and emptied row by row of X and Y (`width` sequential
+    // streams there, one contiguous run per point in the slab).
+    double* slab = Xt.data();
+    const double* x = X.data() + first * N;
+#pragma omp parallel for schedule(static)
+    for (Index c = 0; c < N; ++c) {
+      double* point = slab + static_cast<std::ptrdiff_t>(lanes) * (position ? position[c] : c);
+      for (Index j = 0; j < width; ++j)
+        point[j] = x[c + j * N];
+      for (Index j = width; j < lanes; ++j)
+        point[j] = 0.0;
+    }
+    const Index tasks = (N + kRowsPerTask - 1) / kRowsPerTask;
+#pragma omp parallel for schedule(dynamic, 4)
+    for (Index task = 0; task < tasks; ++task)
+      slabRowsOfWidth(lanes, product, task * kRowsPerTask, std::min(N, (task + 1) * kRowsPerTask));
+    const double* out = Yt.data();
+    double* y = Y.data() + first * N;
+#pragma omp parallel for schedule(static)
+    for (Index c = 0; c < N; ++c) {
+      const double* point = out + static_cast<std::ptrdiff_t>(lanes) * (position ? position[c] : c);
+      for (Index j = 0; j < width; ++j)
+        y[c + j * N] = point[j];
+    }
+  }
+}
+
 } // namespace
 
 void
 symmetricTimesBlock(const Eigen::SparseMatrix<double>& S, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
                     SlabWorkspace& workspace, const std::vector<Index>& order)
 {
-  const Index N = S.cols(), b = X.cols();
-  Y.resize(N, b);
-  Eigen::MatrixXd& Xt = workspace.transposed_input;
-  if (Xt.rows() != kSlabColumns || Xt.cols() != N) // full-size slab, allocated once
-    Xt.resize(kSlabColumns, N);
-  for (Index first = 0; first < b; first += kSlabColumns) {
-    const Index width = std::min(kSlabColumns, b - first);
-    const int lanes = lanesFor(width);
-    // The slab as a lanes x N matrix in Xt's storage; lanes beyond the block are summed and
-    // dropped: keep them finite.
-    Eigen::Map<Eigen::MatrixXd> slab(Xt.data(), lanes, N);
-    slab.topRows(width) = X.middleCols(first, width).transpose();
-    if (width < lanes)
-      slab.bottomRows(lanes - width).setZero();
-    const SlabProduct product{S.outerIndexPtr(), S.innerNonZeroPtr(), S.innerIndexPtr(), S.valuePtr(), Xt.data(),
-                              order.empty() ? nullptr : order.data(), Y.data() + first * N, N, width};
-    const Index tasks = (N + kRowsPerTask - 1) / kRowsPerTask;
-#pragma omp parallel for schedule(dynamic, 4)
-    for (Index task = 0; task < tasks; ++task)
-      slabRowsOfWidth(lanes, product, task * kRowsPerTask, std::min(N, (task + 1) * kRowsPerTask));
+  // S's column c is output row c, and reads the slab at S's own row indices.
+  const SlabProduct product{S.outerIndexPtr(), S.innerNonZeroPtr(), S.innerIndexPtr(), S.valuePtr(), nullptr,
+                            order.empty() ? nullptr : order.data(), nullptr};
+  slabProduct(product, S.cols(), nullptr, X, Y, workspace);
+}
+
+ReorderedSymmetricMatrix::ReorderedSymmetricMatrix(const Eigen::SparseMatrix<double>& S, const std::vector<Index>& order)
+  : order_(order), position_(order.size()), outer_(order.size() + 1)
+{
+  const Index N = S.cols();
+  if (static_cast<Index>(order.size()) != N)
+    throw std::invalid_argument("ReorderedSymmetricMatrix: the order must list every row once");
+  std::vector<char> seen(static_cast<std::size_t>(N), 0);
+  for (Index k = 0; k < N; ++k) {
+    const Index c = order[static_cast<std::size_t>(k)];
+    if (c < 0 || c >= N || seen[static_cast<std::size_t>(c)])
+      throw std::invalid_argument("ReorderedSymmetricMatrix: the order must list every row once");
+    seen[static_cast<std::size_t>(c)] = 1;
+    position_[static_cast<std::size_t>(c)] = k;
   }
+  auto column_size = [&S](Index c) {
+    return S.innerNonZeroPtr() ? S.innerNonZeroPtr()[c] : S.outerIndexPtr()[c + 1] - S.outerIndexPtr()[c];
+  };
+  outer_[0] = 0;
+  for (Index k = 0; k < N; ++k)
+    outer_[static_cast<std::size_t>(k + 1)] = outer_[static_cast<std::size_t>(k)] + column_size(order[static_cast<std::size_t>(k)]);
+  const std::size_t nonzeros = static_cast<std::size_t>(outer_.back());
+  inner_.reset(new StorageIndex[nonzeros]); // default-initialised: not touched yet
+  value_.reset(new double[nonzeros]);
+  adviseHugePages(inner_.get(), sizeof(StorageIndex) * nonzeros);
+  adviseHugePages(value_.get(), sizeof(double) * nonzeros);
+#pragma omp parallel for schedule(dynamic, 1024)
+  for (Index k = 0; k < N; ++k) {
+    const Index c = order[static_cast<std::size_t>(k)];
+    const StorageIndex from = S.outerIndexPtr()[c], size = column_size(c);
+    const StorageIndex to = outer_[static_cast<std::size_t>(k)];
+    for (StorageIndex q = 0; q < size; ++q) {
+      inner_[to + q] =
+          static_cast<StorageIndex>(position_[static_cast<std::size_t>(S.innerIndexPtr()[from + q])]);
+      value_[to + q] = S.valuePtr()[from + q];
+    }
+  }
+}
+
+double
+ReorderedSymmetricMatrix::bytesFor(Index rows, Index nonzeros)
+{
+  return static_cast<double>(nonzeros) * (sizeof(StorageIndex) + sizeof(double)) +
+         static_cast<double>(rows) * (2.0 * sizeof(Index) + sizeof(StorageIndex));
+}
+
+void
+symmetricTimesBlock(const ReorderedSymmetricMatrix& S, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
+                    SlabWorkspace& workspace)
+{
+  // The copy's column k is S's column order[k] with renumbered rows: output row k is the block's
+  // row order[k], and the block's row c sits at point position[c] of the slabs.
+  const SlabProduct product{S.outer_.data(), nullptr, S.inner_.get(), S.value_.get(), nullptr, nullptr, nullptr};
+  slabProduct(product, S.rows(), S.position_.data(), X, Y, workspace);
 }
 
 } // namespace detail

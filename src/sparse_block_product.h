@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 
+#include <memory>
 #include <vector>
 
 namespace pcl_pbmh {
@@ -22,11 +23,12 @@ namespace detail {
 /// million points (256 MB) stays far below the block itself.
 constexpr Eigen::Index kSlabColumns = 32;
 
-/// The transposed slab of symmetricTimesBlock(), kept by the caller between products: at a
-/// million points it is 256 MB, and fresh memory costs a page fault per 4 KB.
+/// The transposed slabs of symmetricTimesBlock(), kept by the caller between products: at a
+/// million points each is 256 MB, and fresh memory costs a page fault per 4 KB.
 struct SlabWorkspace
 {
-  Eigen::MatrixXd transposed_input;
+  Eigen::MatrixXd transposed_input;  ///< kSlabColumns x N: X's slab, point j's values contiguous
+  Eigen::MatrixXd transposed_output; ///< kSlabColumns x N: the slab's sums, row i's contiguous
 };
 
 /// Y = S X. S: N x N symmetric with both triangles stored (column major); X: N x b; Y resized.
@@ -35,9 +37,11 @@ struct SlabWorkspace
 /// rows that share neighbours should come together, so that X's slab rows they read stay in cache
 /// (a cloud in random point order read them from memory at nearly every nonzero: 8 s instead of
 /// 2.1 s in a nested-dissection order for 99 columns at 250,000 random points, 397 nonzeros per row).
-/// Each row's sums go straight into Y's columns (no transposed output slab: 256 MB less at a
-/// million points; a 100-column product at a million random points took 8.7-9.8 s against
-/// 8.2-10.2 s through the slab, the same bits).
+/// Each row's sums are stored contiguously in a transposed output slab, then copied into Y's
+/// columns in row order: written straight into Y's columns, each row's `width` scattered stores
+/// touched as many cache lines (measured with the vector kernel, 250,000 random points, 290
+/// nonzeros per row, one 32-column slab in a local traversal order: 0.53 s straight, 0.30 s +
+/// 0.02 s through the output slab; 256 MB more at a million points).
 ///
 /// Bits: the same for any thread count and traversal order. The kernel is compiled for several
 /// x86-64 levels and the widest the CPU supports is picked at run time (sparse_block_product.cpp),
@@ -46,6 +50,44 @@ struct SlabWorkspace
 void
 symmetricTimesBlock(const Eigen::SparseMatrix<double>& S, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
                     SlabWorkspace& workspace, const std::vector<Eigen::Index>& order = {});
+
+/** \brief A copy of a symmetric S renumbered into a traversal order, for faster products.
+ *
+ * Point k of the copy is S's row order[k]; the copy's column k holds S's column order[k] in S's
+ * storage order, its row indices renumbered. Products through it sum every output row over the same
+ * values in the same order as symmetricTimesBlock(S, X, Y, workspace, order): the same bits, but
+ * the slab's points, the copy's columns and the output rows are read and written in the traversal
+ * order itself. Measured (throwaway program, 250,000 random points on a sphere, 290 nonzeros per
+ * row, 99 columns, traversal by a Morton order, 2 threads): 0.49-0.52 s against 1.00-1.08 s
+ * through S. The cost is the copy: 12 bytes per nonzero (bytesFor).
+ */
+class ReorderedSymmetricMatrix
+{
+public:
+  /// \throws std::invalid_argument unless `order` lists each of S's rows exactly once
+  ReorderedSymmetricMatrix(const Eigen::SparseMatrix<double>& S, const std::vector<Eigen::Index>& order);
+  /// Bytes of a copy of an N-row matrix with `nonzeros` stored entries.
+  static double bytesFor(Eigen::Index rows, Eigen::Index nonzeros);
+  Eigen::Index rows() const { return static_cast<Eigen::Index>(order_.size()); }
+
+private:
+  friend void symmetricTimesBlock(const ReorderedSymmetricMatrix& S, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
+                                  SlabWorkspace& workspace);
+  using StorageIndex = Eigen::SparseMatrix<double>::StorageIndex;
+  std::vector<Eigen::Index> order_;    ///< N: S's row at point k
+  std::vector<Eigen::Index> position_; ///< N: the point of S's row c (order_'s inverse)
+  std::vector<StorageIndex> outer_;    ///< N + 1: column k's entries at [outer_[k], outer_[k + 1])
+  // Not std::vector: its value-initialisation would first-touch the copy on one thread (2.5-3.1 s
+  // at 250,000 random points); these are written first by the parallel fill, on huge pages.
+  std::unique_ptr<StorageIndex[]> inner_; ///< renumbered row indices (points)
+  std::unique_ptr<double[]> value_;
+};
+
+/// Y = S X through the reordered copy (X, Y: rows in S's numbering; Y resized): the same bits as
+/// the product with S in the copy's order.
+void
+symmetricTimesBlock(const ReorderedSymmetricMatrix& S, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
+                    SlabWorkspace& workspace);
 
 } // namespace detail
 } // namespace pcl_pbmh

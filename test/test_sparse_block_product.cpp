@@ -2,7 +2,9 @@
  * Tests of Y = S X for a symmetric sparse S (src/sparse_block_product.h), the product the LOBPCG
  * applies once per iteration: against Eigen's own sparse-dense product for every slab width the
  * kernel has (8, 16 and 32 lanes, full and partial), and the promise of the same bits whatever the
- * traversal order, the thread count, the storage (compressed or not) and the workspace's history.
+ * traversal order, the thread count, the storage (compressed or not) and the workspace's history;
+ * and the reordered copy (ReorderedSymmetricMatrix): the same bits as the product with S in the
+ * copy's order, and a clear refusal of an order that is not a permutation.
  */
 #include "sparse_block_product.h"
 
@@ -14,8 +16,10 @@
 #include <cstring>
 #include <numeric>
 #include <random>
+#include <stdexcept>
 #include <vector>
 
+using pcl_pbmh::detail::ReorderedSymmetricMatrix;
 using pcl_pbmh::detail::SlabWorkspace;
 using pcl_pbmh::detail::symmetricTimesBlock;
 
@@ -121,4 +125,51 @@ TEST(SymmetricTimesBlock, WorkspaceFollowsTheMatrixSize)
     const Eigen::MatrixXd reference = S * X;
     EXPECT_LE((Y - reference).lpNorm<Eigen::Infinity>(), 1e-12 * reference.lpNorm<Eigen::Infinity>()) << N;
   }
+}
+
+TEST(ReorderedSymmetricMatrix, SameBitsAsTheProductWithSInItsOrder)
+{
+  const Eigen::SparseMatrix<double> S = randomSymmetric(4000, 15, 4);
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(S.rows()));
+  std::iota(order.begin(), order.end(), Eigen::Index(0));
+  std::shuffle(order.begin(), order.end(), std::mt19937(5));
+  const ReorderedSymmetricMatrix reordered(S, order);
+  ASSERT_EQ(reordered.rows(), S.rows());
+  SlabWorkspace through_s, through_copy;
+  for (const int columns : {1, 8, 9, 32, 41, 100}) {
+    const Eigen::MatrixXd X = Eigen::MatrixXd::Random(S.rows(), columns);
+    Eigen::MatrixXd expected, Y;
+    symmetricTimesBlock(S, X, expected, through_s, order);
+    symmetricTimesBlock(reordered, X, Y, through_copy);
+    EXPECT_TRUE(sameBits(expected, Y)) << columns << " columns";
+    const Eigen::MatrixXd reference = S * X;
+    EXPECT_LE((Y - reference).lpNorm<Eigen::Infinity>(), 1e-12 * reference.lpNorm<Eigen::Infinity>())
+        << columns << " columns";
+  }
+  // A copy of uncompressed storage holds the same entries.
+  Eigen::SparseMatrix<double> uncompressed(S.rows(), S.cols());
+  uncompressed.reserve(Eigen::VectorXi::Constant(S.cols(), 64));
+  for (int c = 0; c < S.outerSize(); ++c)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(S, c); it; ++it)
+      uncompressed.insert(it.row(), it.col()) = it.value();
+  const Eigen::MatrixXd X = Eigen::MatrixXd::Random(S.rows(), 20);
+  Eigen::MatrixXd expected, Y;
+  symmetricTimesBlock(S, X, expected, through_s, order);
+  symmetricTimesBlock(ReorderedSymmetricMatrix(uncompressed, order), X, Y, through_copy);
+  EXPECT_TRUE(sameBits(expected, Y));
+}
+
+TEST(ReorderedSymmetricMatrix, RefusesAnOrderThatIsNotAPermutation)
+{
+  const Eigen::SparseMatrix<double> S = randomSymmetric(50, 3, 6);
+  std::vector<Eigen::Index> order(50);
+  std::iota(order.begin(), order.end(), Eigen::Index(0));
+  std::vector<Eigen::Index> repeated = order, out_of_range = order, short_order = order;
+  repeated[7] = 3;
+  out_of_range[9] = 50;
+  short_order.pop_back();
+  EXPECT_THROW(ReorderedSymmetricMatrix(S, repeated), std::invalid_argument);
+  EXPECT_THROW(ReorderedSymmetricMatrix(S, out_of_range), std::invalid_argument);
+  EXPECT_THROW(ReorderedSymmetricMatrix(S, short_order), std::invalid_argument);
+  EXPECT_NO_THROW(ReorderedSymmetricMatrix(S, order));
 }
