@@ -554,7 +554,7 @@ constexpr int kCoarseSmoothingSteps = 2;
 /// Peak bytes of the preconditioned path besides the factor: the start phase (block Lanczos on the
 /// sparsified operator, m = n + guards pairs) or the LOBPCG phase (X and S X: 2 m; the new
 /// directions W and P with their images: 4 n; residuals and their preconditioned copy: 2 n; the
-/// product's transposed input and output slabs; the solve's N-vector per thread; the result: n), whichever is larger, plus the
+/// product's transposed slab; the solve's N-vector per thread; the result: n), whichever is larger, plus the
 /// sparsified lower triangle with 64-bit indices (bounded by kMostKeptShare of S's, 12 bytes per
 /// entry).
 double
@@ -566,7 +566,7 @@ preconditionedPathBytes(double N, double nonzeros, int n)
   const double start_phase = 2.0 * ncv + 4.0 * b;
   // The solve's N-vector per thread (its workspace E is far smaller).
   const double solve_workspace = static_cast<double>(std::max(1, omp_get_max_threads()));
-  const double lobpcg_phase = 2.0 * m + 7.0 * n + 2.0 * static_cast<double>(detail::kSlabColumns) + solve_workspace;
+  const double lobpcg_phase = 2.0 * m + 7.0 * n + static_cast<double>(detail::kSlabColumns) + solve_workspace;
   return 8.0 * N * (std::max(start_phase, lobpcg_phase) + n) + 12.0 * 0.5 * kMostKeptShare * nonzeros;
 }
 

@@ -34,7 +34,11 @@ struct SlabProduct
   const double* value;
   const double* slab;
   const Index* order; ///< null: rows in index order
-  double* out;        ///< the output slab: row c's `lanes` sums at out + lanes * c
+  /// Where point c's sums go: the output slab (ldy 0: `lanes` values at out + lanes * c), or
+  /// straight into Y's columns (out = Y's column `first`, leading dimension ldy, `width` values).
+  double* out;
+  Index ldy;
+  Index width;
 };
 
 /// Rows order[begin .. end) of the slab product, Lanes values per point, summed in S's storage
@@ -57,9 +61,15 @@ slabRows(const SlabProduct& p, Index begin, Index end)
       for (int l = 0; l < kVectors; ++l)
         y[l] += v * x[l];
     }
-    Lanes8Unaligned* out = reinterpret_cast<Lanes8Unaligned*>(p.out + static_cast<std::ptrdiff_t>(Lanes) * c);
-    for (int l = 0; l < kVectors; ++l)
-      out[l] = y[l];
+    if (p.ldy == 0) {
+      Lanes8Unaligned* out = reinterpret_cast<Lanes8Unaligned*>(p.out + static_cast<std::ptrdiff_t>(Lanes) * c);
+      for (int l = 0; l < kVectors; ++l)
+        out[l] = y[l];
+    }
+    else {
+      for (Index j = 0; j < p.width; ++j)
+        p.out[c + j * p.ldy] = y[j / 8][j % 8];
+    }
   }
 }
 
@@ -86,10 +96,13 @@ lanesFor(Index width)
   return width <= 8 ? 8 : width <= 16 ? 16 : 32;
 }
 
-/// Y = S X through the slabs. The pattern in `product` works on points: its column p is summed
-/// into point p of the output slab from the input slab's points at its row indices, columns taken
-/// in product.order (null: 0 .. N - 1). Row c of X and Y is point position[c] of the slabs (null:
-/// c itself).
+/// Y = S X through the input slab. The pattern in `product` works on points: its column p sums
+/// the input slab's points at its row indices into point p, columns taken in product.order (null:
+/// 0 .. N - 1). Row c of X and Y is point position[c] of the slabs (null: c itself). With a
+/// position map the sums go through the output slab (the points are in the traversal order
+/// there, so its stores are contiguous, then copied into Y row by row); without one, straight
+/// into Y's columns (no output slab: 256 MB less at a million points, where the LOBPCG's peak is
+/// within 12 GB by less than that).
 void
 slabProduct(SlabProduct product, Index N, const Index* position, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
             SlabWorkspace& workspace)
@@ -100,16 +113,14 @@ slabProduct(SlabProduct product, Index N, const Index* position, const Eigen::Ma
   Eigen::MatrixXd& Yt = workspace.transposed_output;
   if (Xt.rows() != kSlabColumns || Xt.cols() != N) // full-size slabs, allocated once
     Xt.resize(kSlabColumns, N);
-  if (Yt.rows() != kSlabColumns || Yt.cols() != N)
+  if (position && (Yt.rows() != kSlabColumns || Yt.cols() != N))
     Yt.resize(kSlabColumns, N);
   product.slab = Xt.data();
-  product.out = Yt.data();
   for (Index first = 0; first < b; first += kSlabColumns) {
     const Index width = std::min(kSlabColumns, b - first);
     const int lanes = lanesFor(width);
     // The slab: `lanes` values per point, contiguous; lanes beyond the block are summed and
-    // dropped: keep them finite. Filled and emptied row by row of X and Y (`width` sequential
-    // streams there, one contiguous run per point in the slab).
+    // dropped: keep them finite. Filled row by row of X (`width` sequential read streams).
     double* slab = Xt.data();
     const double* x = X.data() + first * N;
 #pragma omp parallel for schedule(static)
@@ -120,15 +131,20 @@ slabProduct(SlabProduct product, Index N, const Index* position, const Eigen::Ma
       for (Index j = width; j < lanes; ++j)
         point[j] = 0.0;
     }
+    double* y = Y.data() + first * N;
+    product.out = position ? Yt.data() : y;
+    product.ldy = position ? 0 : N;
+    product.width = width;
     const Index tasks = (N + kRowsPerTask - 1) / kRowsPerTask;
 #pragma omp parallel for schedule(dynamic, 4)
     for (Index task = 0; task < tasks; ++task)
       slabRowsOfWidth(lanes, product, task * kRowsPerTask, std::min(N, (task + 1) * kRowsPerTask));
+    if (!position)
+      continue;
     const double* out = Yt.data();
-    double* y = Y.data() + first * N;
 #pragma omp parallel for schedule(static)
     for (Index c = 0; c < N; ++c) {
-      const double* point = out + static_cast<std::ptrdiff_t>(lanes) * (position ? position[c] : c);
+      const double* point = out + static_cast<std::ptrdiff_t>(lanes) * position[c];
       for (Index j = 0; j < width; ++j)
         y[c + j * N] = point[j];
     }
@@ -143,7 +159,7 @@ symmetricTimesBlock(const Eigen::SparseMatrix<double>& S, const Eigen::MatrixXd&
 {
   // S's column c is output row c, and reads the slab at S's own row indices.
   const SlabProduct product{S.outerIndexPtr(), S.innerNonZeroPtr(), S.innerIndexPtr(), S.valuePtr(), nullptr,
-                            order.empty() ? nullptr : order.data(), nullptr};
+                            order.empty() ? nullptr : order.data(), nullptr, 0, 0};
   slabProduct(product, S.cols(), nullptr, X, Y, workspace);
 }
 
@@ -188,8 +204,9 @@ ReorderedSymmetricMatrix::ReorderedSymmetricMatrix(const Eigen::SparseMatrix<dou
 double
 ReorderedSymmetricMatrix::bytesFor(Index rows, Index nonzeros)
 {
+  // Entries, outer / order / position arrays, and the output slab its products use.
   return static_cast<double>(nonzeros) * (sizeof(StorageIndex) + sizeof(double)) +
-         static_cast<double>(rows) * (2.0 * sizeof(Index) + sizeof(StorageIndex));
+         static_cast<double>(rows) * (2.0 * sizeof(Index) + sizeof(StorageIndex) + sizeof(double) * kSlabColumns);
 }
 
 void
@@ -198,7 +215,7 @@ symmetricTimesBlock(const ReorderedSymmetricMatrix& S, const Eigen::MatrixXd& X,
 {
   // The copy's column k is S's column order[k] with renumbered rows: output row k is the block's
   // row order[k], and the block's row c sits at point position[c] of the slabs.
-  const SlabProduct product{S.outer_.data(), nullptr, S.inner_.get(), S.value_.get(), nullptr, nullptr, nullptr};
+  const SlabProduct product{S.outer_.data(), nullptr, S.inner_.get(), S.value_.get(), nullptr, nullptr, nullptr, 0, 0};
   slabProduct(product, S.rows(), S.position_.data(), X, Y, workspace);
 }
 

@@ -28,7 +28,9 @@ constexpr Eigen::Index kSlabColumns = 32;
 struct SlabWorkspace
 {
   Eigen::MatrixXd transposed_input;  ///< kSlabColumns x N: X's slab, point j's values contiguous
-  Eigen::MatrixXd transposed_output; ///< kSlabColumns x N: the slab's sums, row i's contiguous
+  /// kSlabColumns x N: the slab's sums, point i's contiguous (products through a
+  /// ReorderedSymmetricMatrix only)
+  Eigen::MatrixXd transposed_output;
 };
 
 /// Y = S X. S: N x N symmetric with both triangles stored (column major); X: N x b; Y resized.
@@ -37,11 +39,9 @@ struct SlabWorkspace
 /// rows that share neighbours should come together, so that X's slab rows they read stay in cache
 /// (a cloud in random point order read them from memory at nearly every nonzero: 8 s instead of
 /// 2.1 s in a nested-dissection order for 99 columns at 250,000 random points, 397 nonzeros per row).
-/// Each row's sums are stored contiguously in a transposed output slab, then copied into Y's
-/// columns in row order: written straight into Y's columns, each row's `width` scattered stores
-/// touched as many cache lines (measured with the vector kernel, 250,000 random points, 290
-/// nonzeros per row, one 32-column slab in a local traversal order: 0.53 s straight, 0.30 s +
-/// 0.02 s through the output slab; 256 MB more at a million points).
+/// Each row's sums go straight into Y's columns (no transposed output slab: 256 MB less at a
+/// million points, where the LOBPCG's peak is within 12 GB by less than that; the slab measured
+/// ~7 % faster here, 1.00-1.08 s against 1.10-1.15 s for 99 columns at 250,000 random points).
 ///
 /// Bits: the same for any thread count and traversal order. The kernel is compiled for several
 /// x86-64 levels and the widest the CPU supports is picked at run time (sparse_block_product.cpp),
@@ -56,17 +56,19 @@ symmetricTimesBlock(const Eigen::SparseMatrix<double>& S, const Eigen::MatrixXd&
  * Point k of the copy is S's row order[k]; the copy's column k holds S's column order[k] in S's
  * storage order, its row indices renumbered. Products through it sum every output row over the same
  * values in the same order as symmetricTimesBlock(S, X, Y, workspace, order): the same bits, but
- * the slab's points, the copy's columns and the output rows are read and written in the traversal
- * order itself. Measured (throwaway program, 250,000 random points on a sphere, 290 nonzeros per
- * row, 99 columns, traversal by a Morton order, 2 threads): 0.49-0.52 s against 1.00-1.08 s
- * through S. The cost is the copy: 12 bytes per nonzero (bytesFor).
+ * the slab's points, the copy's columns and the output rows (through the workspace's output
+ * slab) are read and written in the traversal order itself. Measured (throwaway program, 250,000
+ * random points on a sphere, 290 nonzeros per row, 99 columns, traversal by a Morton order, 2
+ * threads): 0.49-0.52 s against 1.00-1.08 s through S; in the LOBPCG (METIS's order) 0.50 s
+ * against 1.02 s. The cost is the copy, 12 bytes per nonzero, and the output slab (bytesFor).
  */
 class ReorderedSymmetricMatrix
 {
 public:
   /// \throws std::invalid_argument unless `order` lists each of S's rows exactly once
   ReorderedSymmetricMatrix(const Eigen::SparseMatrix<double>& S, const std::vector<Eigen::Index>& order);
-  /// Bytes of a copy of an N-row matrix with `nonzeros` stored entries.
+  /// Bytes of a copy of an N-row matrix with `nonzeros` stored entries, with the output slab its
+  /// products allocate in the workspace.
   static double bytesFor(Eigen::Index rows, Eigen::Index nonzeros);
   Eigen::Index rows() const { return static_cast<Eigen::Index>(order_.size()); }
 
