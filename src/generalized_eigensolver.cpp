@@ -21,6 +21,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <future>
 #include <limits>
 #include <memory>
@@ -140,9 +141,13 @@ class ShiftedFactor
 {
 public:
   virtual ~ShiftedFactor() = default;
+  /// Called by factorize() once the elimination order and the factor's entry count are known,
+  /// with both: for CHOLMOD after its analysis, before the numeric factorisation, so the caller
+  /// can start work that needs the order meanwhile (on the calling thread; may be empty).
+  using OrderedCallback = std::function<void(std::vector<Eigen::Index> order, double factor_entries)>;
   /// Factorise K = S - sigma M (lower triangle is read). Returns false on failure.
   virtual bool factorize(const FactorMatrix& K, const FactorisationProgress& progress, const FactorBudget& budget,
-                         std::string& error) = 0;
+                         const OrderedCallback& ordered, std::string& error) = 0;
   virtual void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const = 0;
   /// Many right-hand sides at once (one pass over the factor: BLAS 3 in CHOLMOD's supernodal solve).
   /// b and x must be distinct blocks.
@@ -177,7 +182,7 @@ public:
   /// the calling thread), then reports 1.
   bool
   factorize(const FactorMatrix& K, const FactorisationProgress& progress, const FactorBudget& budget,
-            std::string& error) override
+            const OrderedCallback& ordered, std::string& error) override
   {
     // METIS's nested dissection only. CHOLMOD's default tries AMD first and keeps METIS's order
     // only where it fills less; on these operators (2-manifold graphs with tens of neighbours per
@@ -208,6 +213,8 @@ public:
                                " (a factor of " + std::to_string(lnz_) + " entries, from CHOLMOD's analysis)");
       return false;
     }
+    if (ordered)
+      ordered(eliminationOrder(), solver_.cholmod().lnz);
     const std::string stage = numericStageName(solver_.cholmod().fl, solver_.cholmod().lnz);
     runWithHeartbeat([this, &K] { solver_.factorize(K); }, progress, stage);
     if (solver_.cholmod().status == CHOLMOD_OUT_OF_MEMORY) {
@@ -362,7 +369,7 @@ class EigenSimplicialFactor : public ShiftedFactor
 public:
   bool
   factorize(const FactorMatrix& K, const FactorisationProgress& progress, const FactorBudget&,
-            std::string& error) override
+            const OrderedCallback& ordered, std::string& error) override
   {
     progress.report(0.0, "eigen factorisation");
     solver_.compute(K);
@@ -374,6 +381,8 @@ public:
       error = "S - sigma M is not positive definite (non-finite or negative weights in the operator?)";
       return false;
     }
+    if (ordered) // the simplicial factor's size is known only after the numeric factorisation
+      ordered(eliminationOrder(), static_cast<double>(nonzeros()));
     progress.report(1.0, "eigen factorisation");
     return true;
   }
@@ -696,6 +705,38 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
   const auto solve_pencil = [&] {
     return solveCoarsePencil(S, mass, std::move(aggregate), aggregates, m, options, pencil, pencil_error);
   };
+  // The LOBPCG's products go through a copy of S renumbered into the elimination order where the
+  // memory limit leaves room for it (reorderedCopyFits): the same bits, about twice as fast
+  // (sparse_block_product.h). It needs the order, so the second thread builds it after the pencil,
+  // while the numeric factorisation runs (0.9 s at 250,000 random points when it ran after it).
+  std::vector<Eigen::Index> row_order;
+  double factor_entries = -1.0; // unknown until the factorisation has its order
+  std::promise<void> order_promise;
+  std::future<void> order_known = order_promise.get_future();
+  bool order_announced = false;
+  const auto announce_order = [&] {
+    if (!order_announced) {
+      order_announced = true;
+      order_promise.set_value();
+    }
+  };
+  const ShiftedFactor::OrderedCallback on_ordered = [&](std::vector<Eigen::Index> order, double entries) {
+    row_order = std::move(order);
+    factor_entries = entries;
+    announce_order();
+  };
+  std::unique_ptr<detail::ReorderedSymmetricMatrix> reordered;
+  bool copy_considered = false;
+  const auto make_reordered = [&] {
+    copy_considered = true;
+    if (factor_entries < 0.0 || !reorderedCopyFits(budget, kFactorBytesPerEntry * factor_entries, N, S.nonZeros()))
+      return;
+    try {
+      reordered = std::make_unique<detail::ReorderedSymmetricMatrix>(S, row_order);
+    }
+    catch (const std::bad_alloc&) {
+    }
+  };
   {
     const detail::SingleThreadedBlas single_threaded(coarse_start);
     std::future<bool> concurrent_pencil;
@@ -703,13 +744,24 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
       try {
         concurrent_pencil = std::async(std::launch::async, [&] {
           omp_set_num_threads(1); // this thread's own OpenMP setting
-          return solve_pencil();
+          const bool solved = solve_pencil();
+          order_known.wait(); // announced on every way out of factorize() below
+          make_reordered();
+          return solved;
         });
       }
       catch (const std::system_error&) {
       }
     }
-    const bool factorised = factor->factorize(K, FactorisationProgress(options), budget, error);
+    bool factorised = false;
+    try {
+      factorised = factor->factorize(K, FactorisationProgress(options), budget, on_ordered, error);
+    }
+    catch (...) {
+      announce_order(); // else the second thread would wait forever, and this one for it
+      throw;
+    }
+    announce_order();
     if (concurrent_pencil.valid())
       pencil_solved = concurrent_pencil.get(); // rethrows what the pencil's solve threw (std::bad_alloc)
     else if (coarse_start && factorised)
@@ -765,17 +817,10 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
   detail::SlabWorkspace slabs; // reused by every product (no fresh pages per call)
   // Products with S in the factor's elimination order (a nested dissection: neighbouring rows
   // come together whatever the cloud's point order; see symmetricTimesBlock).
-  const std::vector<Eigen::Index> row_order = factor->eliminationOrder();
-  // Through a copy of S renumbered into that order where the memory limit leaves room for it: the
-  // same bits, about twice as fast (sparse_block_product.h).
-  std::unique_ptr<detail::ReorderedSymmetricMatrix> reordered;
-  if (reorderedCopyFits(budget, kFactorBytesPerEntry * static_cast<double>(factor->nonzeros()), N, S.nonZeros())) {
-    try {
-      reordered = std::make_unique<detail::ReorderedSymmetricMatrix>(S, row_order);
-    }
-    catch (const std::bad_alloc&) {
-    }
-  }
+  if (row_order.empty())
+    row_order = factor->eliminationOrder();
+  if (!copy_considered) // no second thread
+    make_reordered();
   const detail::BlockOperator apply_stiffness = [&S, &slabs, &row_order, &reordered](const Eigen::MatrixXd& X,
                                                                                       Eigen::MatrixXd& Y) {
     if (reordered)
@@ -1117,7 +1162,7 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
     const FactorBudget budget{
         static_cast<double>(estimate) - factorTermEstimate(static_cast<double>(stiffness.nonZeros())),
         static_cast<double>(options.memory_limit_bytes)};
-    if (!factor->factorize(K, FactorisationProgress(options), budget, error))
+    if (!factor->factorize(K, FactorisationProgress(options), budget, {}, error))
       return false;
     releaseStorage(K);
     result.factor_nonzeros = factor->nonzeros();
