@@ -401,6 +401,7 @@ runStages(const Options& o, long size, pcl_pbmh::Sampling sampling, RunRecord& r
   run.values["lanczos_runs"] = std::to_string(stats.lanczos_runs);
   run.values["lobpcg_iterations"] = std::to_string(stats.lobpcg_iterations);
   run.values["start_aggregates"] = std::to_string(stats.start_aggregates);
+  run.values["reordered_products"] = stats.reordered_products ? "yes" : "no";
   {
     // FNV-1a over the bytes of the eigenvalues and eigenvectors: equal hashes = bitwise-equal bases
     // (to compare runs, thread counts and BLAS libraries).
@@ -584,7 +585,7 @@ value(const RunRecord& r, const std::string& key)
 
 const std::vector<std::string> kValueKeys = {"nnz_per_row",    "t_over_h2",        "factor_s",
                                              "iterations_s",   "extrapolation_s",  "factor_nnz_per_row",
-                                             "solves",         "lanczos_runs",     "lobpcg_iterations", "start_aggregates", "err_raw_l123",
+                                             "solves",         "lanczos_runs",     "lobpcg_iterations", "start_aggregates", "reordered_products", "err_raw_l123",
                                              "err_corrected_l123", "err_extrapolated_l123", "area_error",
                                              "xyz_reconstruction_rms", "operator_mib", "valid_cells", "basis_hash"};
 

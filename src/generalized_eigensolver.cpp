@@ -842,6 +842,7 @@ solvePreconditionedLobpcg(const SparseMatrix& S, const Eigen::VectorXd& mass, in
   result.eigenvalues = std::move(refined.values);
   result.vectors = std::move(refined.vectors);
   result.preconditioner_ratio = ratio;
+  result.reordered_products = reordered != nullptr;
   return PathOutcome::kSolved;
 }
 

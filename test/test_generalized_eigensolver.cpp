@@ -645,6 +645,32 @@ TEST(GeneralizedEigensolver, PreconditionedLobpcgWithItsConcurrentCoarseStartIsB
   }
 }
 
+// Memory changes the speed, never the bits: with no memory limit the LOBPCG multiplies through a
+// copy of S renumbered into the elimination order; with a limit that the solve fits but that has
+// no room for the copy (reorderedCopyFits: within half the limit), through S itself. Same bits.
+TEST(GeneralizedEigensolver, PreconditionedLobpcgGivesTheSameBitsWithOrWithoutTheReorderedCopy)
+{
+  Eigen::SparseMatrix<double> S;
+  Eigen::VectorXd mass;
+  torusHeatKernelPencil(120, S, mass, true);
+  const int n = 21;
+  EigenSolverOptions with_copy = sparseOptions(EigenMethod::kPreconditionedLobpcg);
+  with_copy.memory_limit_bytes = 0;
+  EigenSolverOptions without_copy = with_copy;
+  without_copy.memory_limit_bytes = static_cast<std::size_t>(
+      1.2 * static_cast<double>(estimateEigenSolverBytes(S.rows(), S.nonZeros(), n, without_copy)));
+  EigenSolverResult copied, direct;
+  std::string error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, with_copy, copied, error)) << error;
+  ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, without_copy, direct, error)) << error;
+  EXPECT_TRUE(copied.reordered_products);
+  EXPECT_FALSE(direct.reordered_products);
+  EXPECT_GT(copied.lobpcg_iterations, 0);
+  EXPECT_EQ(copied.lobpcg_iterations, direct.lobpcg_iterations);
+  EXPECT_TRUE(copied.eigenvalues == direct.eigenvalues);
+  EXPECT_TRUE(copied.vectors == direct.vectors);
+}
+
 // Point order: the same pencil with its rows in a random order (as a cloud in random point order
 // gives) has the same LOBPCG eigenpairs, permuted, to the solver's tolerance (the aggregates, the
 // elimination order and so the rounding differ).

@@ -127,6 +127,9 @@ struct EigenSolverResult
   /// operator's eigenvectors, or another path ran)
   int start_aggregates = 0;
   double preconditioner_ratio = 0.0; ///< kPreconditionedLobpcg: the kept-edge ratio used (0 on the other paths)
+  /// kPreconditionedLobpcg: whether the products with S went through a copy renumbered into the
+  /// elimination order (made only where the memory limit leaves room; faster, the same bits)
+  bool reordered_products = false;
   double factorization_seconds = 0.0;
   double iteration_seconds = 0.0;
   std::size_t factor_nonzeros = 0;
