@@ -583,8 +583,8 @@ preconditionedPathBytes(double N, double nonzeros, int n)
 /// 12 bytes per nonzero): only where the path's estimate with the factor and the copy stays within
 /// half the memory limit (no limit: always). The copy only saves time, so it is not made where it
 /// would bring the solve near the limit the caller allows (on the 24 GB benchmark machine with the
-/// default limit: made at 250,000 random-sphere points, not at 1,000,000, whose solve peaked at
-/// 11.5 GB without it).
+/// default limit: made at 250,000 random-sphere points, not at 1,000,000, whose LOBPCG phase
+/// peaked at 11.8e9 bytes without it).
 bool
 reorderedCopyFits(const FactorBudget& budget, double factor_bytes, Eigen::Index N, Eigen::Index nonzeros)
 {

@@ -164,7 +164,7 @@ symmetricTimesBlock(const Eigen::SparseMatrix<double>& S, const Eigen::MatrixXd&
 }
 
 ReorderedSymmetricMatrix::ReorderedSymmetricMatrix(const Eigen::SparseMatrix<double>& S, const std::vector<Index>& order)
-  : order_(order), position_(order.size()), outer_(order.size() + 1)
+  : position_(order.size()), outer_(order.size() + 1)
 {
   const Index N = S.cols();
   if (static_cast<Index>(order.size()) != N)
@@ -204,9 +204,9 @@ ReorderedSymmetricMatrix::ReorderedSymmetricMatrix(const Eigen::SparseMatrix<dou
 double
 ReorderedSymmetricMatrix::bytesFor(Index rows, Index nonzeros)
 {
-  // Entries, outer / order / position arrays, and the output slab its products use.
+  // Entries, the outer and position arrays, and the output slab its products use.
   return static_cast<double>(nonzeros) * (sizeof(StorageIndex) + sizeof(double)) +
-         static_cast<double>(rows) * (2.0 * sizeof(Index) + sizeof(StorageIndex) + sizeof(double) * kSlabColumns);
+         static_cast<double>(rows) * (sizeof(Index) + sizeof(StorageIndex) + sizeof(double) * kSlabColumns);
 }
 
 void

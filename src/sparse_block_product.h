@@ -70,14 +70,13 @@ public:
   /// Bytes of a copy of an N-row matrix with `nonzeros` stored entries, with the output slab its
   /// products allocate in the workspace.
   static double bytesFor(Eigen::Index rows, Eigen::Index nonzeros);
-  Eigen::Index rows() const { return static_cast<Eigen::Index>(order_.size()); }
+  Eigen::Index rows() const { return static_cast<Eigen::Index>(position_.size()); }
 
 private:
   friend void symmetricTimesBlock(const ReorderedSymmetricMatrix& S, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
                                   SlabWorkspace& workspace);
   using StorageIndex = Eigen::SparseMatrix<double>::StorageIndex;
-  std::vector<Eigen::Index> order_;    ///< N: S's row at point k
-  std::vector<Eigen::Index> position_; ///< N: the point of S's row c (order_'s inverse)
+  std::vector<Eigen::Index> position_; ///< N: the point of S's row c (the order's inverse)
   std::vector<StorageIndex> outer_;    ///< N + 1: column k's entries at [outer_[k], outer_[k + 1])
   // Not std::vector: its value-initialisation would first-touch the copy on one thread (2.5-3.1 s
   // at 250,000 random points); these are written first by the parallel fill, on huge pages.
