@@ -3,6 +3,7 @@
  */
 #include <pcl_pbmh/heat_kernel_operator.h>
 
+#include "heat_kernel_pair_kernel.h"
 #include "heat_kernel_pairs.h"
 #include "huge_pages.h"
 #include "radius_rows.h"
@@ -487,8 +488,9 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
 namespace {
 
 /// The pairs of the heat-kernel operator, visited without storing them: grid queries (see
-/// radius_rows.h) plus the pair rule and the weight, shared by the assembly and by
-/// detail::heatKernelQuadraticForms so that both see exactly the same pairs and weights.
+/// radius_rows.h), the pair rule and the weights (the vector kernel of heat_kernel_pair_kernel.h
+/// plus the exact sheet rule for what its fast test leaves undecided), shared by the assembly and
+/// by detail::heatKernelQuadraticForms so that both see exactly the same pairs and weights.
 class HeatKernelPairs
 {
 public:
@@ -496,18 +498,22 @@ public:
                   const Eigen::VectorXd& areas, const Eigen::VectorXd& heat_time_scale,
                   const OperatorParameters& parameters, SheetCoupling coupling, int threads)
     : sheet_(coupling == SheetCoupling::kNormalConsistent)
-    , slack_(sheetSlack())
     , has_noise_(sheet_ && sheet_noise.size() > 0)
     , local_(heat_time_scale.size() > 0)
     , grid_(validated(points, normals, sheet_noise, areas, heat_time_scale, parameters, sheet_),
             parameters.delta * (local_ ? std::sqrt(heat_time_scale.maxCoeff()) : 1.0), threads)
   {
     const double t = parameters.t;
-    t_ = t;
-    delta2_ = parameters.delta * parameters.delta;
-    correction_ = parameters.cutoff_correction;
-    scale_ = parameters.cutoff_correction / (4.0 * M_PI * t * t);
-    inv4t_ = 1.0 / (4.0 * t);
+    rule_.grid_r2 = grid_.squaredRadius();
+    rule_.local = local_;
+    rule_.delta2 = parameters.delta * parameters.delta;
+    rule_.sheet = sheet_;
+    rule_.has_noise = has_noise_;
+    rule_.slack = sheetSlack();
+    rule_.t = t;
+    rule_.correction = parameters.cutoff_correction;
+    rule_.scale = parameters.cutoff_correction / (4.0 * M_PI * t * t);
+    rule_.inv4t = 1.0 / (4.0 * t);
     const int F = grid_.finiteCount();
     // What each pair reads, in grid order (contiguous per cell, unlike the point order).
     g_area_.resize(F);
@@ -530,101 +536,155 @@ public:
       if (has_noise_)
         g_noise_[s] = sheet_noise(i);
     }
-    // The sheet rule is decided exactly as SheetTest does, but most pairs are accepted by a cheaper
-    // sufficient condition: since sqrt(d2) sin(theta/2) >= 0, offset <= sqrt(d2) slack + allowance
-    // implies SheetTest's inequality. The offset computed here may differ from SheetTest's by the
-    // rounding of two 3-term dot products (< 4 eps |n|_1 |d| each); the margin covers twice that,
-    // so the shortcut never accepts a pair SheetTest rejects. Pairs it does not accept are decided
-    // by SheetTest's formula itself (see coupled()). On smooth clouds nearly every pair takes the
-    // shortcut (no normal-turning terms: one sqrt, no cross product).
-    margin_ = 8.0 * std::numeric_limits<double>::epsilon() * normal_l1;
+    // The sheet rule is decided exactly as SheetTest does, but most pairs are accepted by the
+    // kernel's cheaper sufficient condition: since sqrt(d2) sin(theta/2) >= 0, offset <= sqrt(d2)
+    // slack + allowance implies SheetTest's inequality. The offset computed there may differ from
+    // SheetTest's by the rounding of two 3-term dot products (< 4 eps |n|_1 |d| each); the margin
+    // covers twice that, so the fast test never accepts a pair SheetTest rejects. Pairs it does
+    // not accept are decided by SheetTest's formula itself (exactlyCoupled()). On smooth clouds
+    // nearly every pair takes the fast test (no normal-turning terms: one sqrt, no cross product).
+    rule_.margin = 8.0 * std::numeric_limits<double>::epsilon() * normal_l1;
   }
 
   const detail::RadiusGrid& grid() const { return grid_; }
   double squaredRadius() const { return grid_.squaredRadius(); }
-  double area(int s) const { return g_area_[s]; }
 
-  /// Per-thread copies of the candidates' attributes.
+  /// Per-thread copies of a cell's candidates (structure of arrays, padded for the kernel) and
+  /// the per-query results: squared distances, statuses, coupled candidates, weights.
   struct Attributes
   {
-    std::vector<double> area, nx, ny, nz, noise, rho;
+    std::vector<double> x, y, z, area, nx, ny, nz, noise, rho;
+    std::vector<double> d2;
+    std::vector<std::int64_t> status;
+    std::vector<int> pairs;
+    std::vector<double> weights;
   };
 
+  /// Copy the attributes of the cell's candidates (gathered into c) into a, padded by 8 entries
+  /// past the last candidate (coordinates NaN: never within the radius).
   void
   gather(const detail::CellCandidates& c, Attributes& a) const
   {
     const int m = c.size();
-    a.area.resize(m);
+    const std::size_t padded = static_cast<std::size_t>(m) + 8;
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    a.x.assign(c.x.begin(), c.x.end());
+    a.y.assign(c.y.begin(), c.y.end());
+    a.z.assign(c.z.begin(), c.z.end());
+    a.x.resize(padded, nan);
+    a.y.resize(padded, nan);
+    a.z.resize(padded, nan);
+    a.area.resize(padded, 0.0);
+    for (int k = 0; k < m; ++k)
+      a.area[k] = g_area_[static_cast<std::size_t>(c.position[k])];
     if (local_) {
-      a.rho.resize(m);
+      a.rho.resize(padded, 1.0);
       for (int k = 0; k < m; ++k)
         a.rho[k] = g_rho_[static_cast<std::size_t>(c.position[k])];
     }
     if (sheet_) {
-      a.nx.resize(m);
-      a.ny.resize(m);
-      a.nz.resize(m);
-    }
-    if (has_noise_)
-      a.noise.resize(m);
-    for (int k = 0; k < m; ++k) {
-      const std::size_t s = static_cast<std::size_t>(c.position[k]);
-      a.area[k] = g_area_[s];
-      if (sheet_) {
+      a.nx.resize(padded, 0.0);
+      a.ny.resize(padded, 0.0);
+      a.nz.resize(padded, 0.0);
+      for (int k = 0; k < m; ++k) {
+        const std::size_t s = static_cast<std::size_t>(c.position[k]);
         a.nx[k] = g_normal_[3 * s];
         a.ny[k] = g_normal_[3 * s + 1];
         a.nz[k] = g_normal_[3 * s + 2];
       }
-      if (has_noise_)
-        a.noise[k] = g_noise_[s];
     }
+    if (has_noise_) {
+      a.noise.resize(padded, 0.0);
+      for (int k = 0; k < m; ++k)
+        a.noise[k] = g_noise_[static_cast<std::size_t>(c.position[k])];
+    }
+    a.d2.resize(padded);
+    a.status.resize(padded);
+    a.pairs.resize(padded);
+    a.weights.resize(padded);
   }
 
-  /// Whether the query at sorted position si and candidate k (within the grid radius, not the
-  /// query itself, distances() computed for si) are coupled: within the pair's cutoff (delta, or
-  /// delta sqrt((rho_i + rho_j) / 2) with a local heat time) and exactly SheetTest's decision.
-  bool
-  coupled(const detail::CellCandidates& c, const Attributes& a, int si, int k) const
+  /** \brief The candidates k in [begin, c.size()) coupled to the query at sorted position si and
+   *  passing keep(k) (the caller's exclusion of the query itself or of one side of each pair),
+   *  in candidate order, into a.pairs[0, n); returns n. a.d2 then holds their squared distances.
+   *  Coupled: within the grid radius and the pair's cutoff (delta, or delta sqrt((rho_i + rho_j)
+   *  / 2) with a local heat time) and exactly SheetTest's decision. */
+  template <typename Keep>
+  int
+  coupledCandidates(const detail::CellCandidates& c, Attributes& a, int si, int begin, Keep keep) const
   {
-    if (local_ && c.d2[k] > delta2_ * (0.5 * (g_rho_[si] + a.rho[k])))
-      return false;
-    if (!sheet_)
-      return true;
-    const double d2 = c.d2[k];
+    const int m = c.size();
+    detail::classifyPairs(rule_, query(si), view(a), begin, m, a.d2.data(), a.status.data());
+    const std::int64_t* status = a.status.data();
+    int* pairs = a.pairs.data();
+    const int hits = detail::compactHits(status, begin, m, pairs);
+    int n = 0; // pairs[n] is written after pairs[p], p >= n, was read: in place
+    for (int p = 0; p < hits; ++p) {
+      const int k = pairs[p];
+      std::int64_t s = status[k];
+      if (s == detail::kPairUndecided)
+        s = exactlyCoupled(a, si, k) ? detail::kPairCoupled : detail::kPairNotCoupled;
+      pairs[n] = k;
+      n += static_cast<int>(s == detail::kPairCoupled) & static_cast<int>(keep(k));
+    }
+    return n;
+  }
+
+  /// a.weights[p] = w_ij = -S_ij for the first n of a.pairs (coupledCandidates()) of the query at
+  /// sorted position si; S_ij and S_ji are bitwise equal (see pairWeights()).
+  void
+  weights(Attributes& a, int si, int n) const
+  {
+    detail::pairWeights(rule_, query(si), view(a), a.d2.data(), a.pairs.data(), n, a.weights.data());
+  }
+
+private:
+  detail::PairQuery
+  query(int si) const
+  {
+    const double* q = grid_.xyz(si);
+    detail::PairQuery p{q[0], q[1], q[2], 0.0, 0.0, 0.0, 0.0, 1.0, g_area_[static_cast<std::size_t>(si)]};
+    if (sheet_) {
+      const double* n = &g_normal_[3 * static_cast<std::size_t>(si)];
+      p.nx = n[0];
+      p.ny = n[1];
+      p.nz = n[2];
+    }
+    if (has_noise_)
+      p.noise = g_noise_[static_cast<std::size_t>(si)];
+    if (local_)
+      p.rho = g_rho_[static_cast<std::size_t>(si)];
+    return p;
+  }
+
+  static detail::PairCandidates
+  view(const Attributes& a)
+  {
+    detail::PairCandidates v;
+    v.x = a.x.data();
+    v.y = a.y.data();
+    v.z = a.z.data();
+    v.nx = a.nx.empty() ? nullptr : a.nx.data();
+    v.ny = a.ny.empty() ? nullptr : a.ny.data();
+    v.nz = a.nz.empty() ? nullptr : a.nz.data();
+    v.noise = a.noise.empty() ? nullptr : a.noise.data();
+    v.rho = a.rho.empty() ? nullptr : a.rho.data();
+    v.area = a.area.data();
+    return v;
+  }
+
+  /// The sheet rule itself for a pair the kernel left undecided, on the grid-ordered copies: the
+  /// same numbers as SheetTest's, so the same decision, without reading the point-ordered arrays
+  /// at random (noisy clouds send many pairs here).
+  bool
+  exactlyCoupled(const Attributes& a, int si, int k) const
+  {
     const double* q = grid_.xyz(si);
     const double* ni = &g_normal_[3 * static_cast<std::size_t>(si)];
-    const double dx = c.x[k] - q[0], dy = c.y[k] - q[1], dz = c.z[k] - q[2];
-    const double oi = std::abs(ni[0] * dx + ni[1] * dy + ni[2] * dz);
-    const double oj = std::abs(a.nx[k] * dx + a.ny[k] * dy + a.nz[k] * dz);
-    const double root = std::sqrt(d2);
     const double allowance = has_noise_ ? sheetNoiseAllowance(g_noise_[si], a.noise[k]) : 0.0;
-    if (std::max(oi, oj) + margin_ * root <= root * slack_ + allowance)
-      return true;
-    // The rule itself on the grid-ordered copies: the same numbers as SheetTest's, so the same
-    // decision, without reading the point-ordered arrays at random (noisy clouds send many pairs
-    // here).
     return sheetCoupled(Eigen::Vector3d(q[0], q[1], q[2]), Eigen::Vector3d(ni[0], ni[1], ni[2]),
-                        Eigen::Vector3d(c.x[k], c.y[k], c.z[k]), Eigen::Vector3d(a.nx[k], a.ny[k], a.nz[k]), d2,
-                        allowance, slack_);
-  }
-
-  /// w_ij = -S_ij for a coupled pair; A_i A_j is commutative in IEEE arithmetic, so S_ij and S_ji
-  /// are bitwise equal.
-  double
-  weight(double area_i, double area_j, double d2) const
-  {
-    return (area_i * area_j) * (scale_ * std::exp(-d2 * inv4t_));
-  }
-
-  /// The same with a local heat time: t_ij = t (rho_i + rho_j) / 2 (the sum commutes, so S_ij and
-  /// S_ji are still bitwise equal). Query at sorted position si, candidate k.
-  double
-  weight(const Attributes& a, int si, int k, double area_i, double d2) const
-  {
-    if (!local_)
-      return weight(area_i, a.area[k], d2);
-    const double t = t_ * (0.5 * (g_rho_[si] + a.rho[k]));
-    return (area_i * a.area[k]) * (correction_ / (4.0 * M_PI * t * t) * std::exp(-d2 / (4.0 * t)));
+                        Eigen::Vector3d(a.x[k], a.y[k], a.z[k]), Eigen::Vector3d(a.nx[k], a.ny[k], a.nz[k]),
+                        a.d2[k], allowance, rule_.slack);
   }
 
 private:
@@ -650,11 +710,10 @@ private:
   }
 
   bool sheet_;
-  double slack_;
   bool has_noise_;
   bool local_;
   detail::RadiusGrid grid_;
-  double scale_ = 0.0, inv4t_ = 0.0, margin_ = 0.0, t_ = 0.0, delta2_ = 0.0, correction_ = 1.0;
+  detail::HeatKernelPairRule rule_;
   std::vector<double> g_area_, g_normal_, g_noise_, g_rho_;
 };
 
@@ -675,7 +734,6 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   const HeatKernelPairs pairs(points, normals, sheet_noise, areas, heat_time_scale, parameters, coupling,
                               threads); // validates
   const detail::RadiusGrid& grid = pairs.grid();
-  const double r2 = pairs.squaredRadius();
   const int F = grid.finiteCount();
 
   // Column i of S (== row i, S is symmetric): the coupled neighbours plus the diagonal. Points not
@@ -687,7 +745,7 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
   detail::ParallelProgress fill_progress(&progress, F, 0.5, 1.0);
   // Pass 1, row lengths: each unordered pair is tested once, from its lower sorted position, and
   // counted for both of its rows (half the distances and pair tests of a pass over all
-  // candidates). Exact because coupled() is symmetric in the two points bit for bit; the fill
+  // candidates). Exact because the pair rule is symmetric in the two points bit for bit; the fill
   // pass, which tests every pair from both sides, checks that the counts match. Counted by sorted
   // position (a pair's partner is near in that order); a partner's row may belong to a cell
   // another thread is counting, so each cell adds its partners' counts atomically, once per
@@ -704,18 +762,15 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     std::vector<int>& partner = scratch.partner;
     pairs.gather(c, a);
     partner.assign(static_cast<std::size_t>(c.size()), 0);
-    for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
-      c.distances(grid, si);
-      c.laterWithin(r2, si);
-      int own = 0;
-      for (const int k : c.hits) {
-        if (!pairs.coupled(c, a, si, k))
-          continue;
-        ++own;
-        ++partner[k];
-      }
+    const int first = grid.cellBegin(u);
+    for (int si = first; si < grid.cellEnd(u); ++si) {
+      // The cell's own points come first among its later candidates, in sorted order: candidate
+      // si - first + 1 is the first one after the query.
+      const int n = pairs.coupledCandidates(c, a, si, si - first + 1, [](int) { return true; });
+      for (int p = 0; p < n; ++p)
+        ++partner[a.pairs[p]];
 #pragma omp atomic
-      row_count[si] += own;
+      row_count[si] += n;
     }
     for (int k = 0; k < c.size(); ++k)
       if (partner[k] != 0) {
@@ -756,8 +811,8 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
 
   // Pass 2: candidates come in ascending point index, so each row is written in order, with the
   // diagonal in its sorted place and the row sum accumulated in ascending column order. A row
-  // whose pairs do not match its count (which would mean the pair rule is not symmetric) is never
-  // written past its end, and is reported below.
+  // whose pairs do not match its count (which would mean the pair rule is not symmetric) is not
+  // written, and is reported below.
   std::atomic<bool> counts_differ{false};
   detail::forEachCellWithScratch<HeatKernelPairs::Attributes>(grid, threads, detail::CandidateSet::kAllByPointIndex,
                                                               [&](detail::CellCandidates& c,
@@ -765,40 +820,29 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     pairs.gather(c, a);
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       const int i = grid.pointAt(si);
-      const double area_i = pairs.area(si);
-      c.distances(grid, si);
-      c.within(r2, si);
+      const int* position = c.position.data();
+      const int n = pairs.coupledCandidates(c, a, si, 0, [position, si](int k) { return position[k] != si; });
+      pairs.weights(a, si, n);
       Eigen::Index out = column_size[i];
-      // The last slot is the diagonal's unless it went in earlier: neighbours stop one short.
-      Eigen::Index neighbour_end = column_size[i + 1] - 1;
+      if (out + n + 1 != column_size[i + 1]) {
+        counts_differ.store(true, std::memory_order_relaxed);
+        continue;
+      }
+      // The diagonal goes before the first neighbour with a larger index (or last).
       Eigen::Index diagonal = -1;
       double sum = 0.0;
-      bool overflow = false;
-      for (const int k : c.hits) {
-        const double d2 = c.d2[k];
-        if (!pairs.coupled(c, a, si, k))
-          continue;
-        const int j = c.index[k];
-        if (diagonal < 0 && j > i) {
+      for (int p = 0; p < n; ++p) {
+        const int j = c.index[a.pairs[p]];
+        if (diagonal < 0 && j > i)
           diagonal = out++;
-          ++neighbour_end;
-        }
-        if (out >= neighbour_end) {
-          overflow = true;
-          break;
-        }
-        const double w = pairs.weight(a, si, k, area_i, d2);
+        const double w = a.weights[p];
         inner[out] = j;
         values[out] = -w;
         sum += w;
         ++out;
       }
       if (diagonal < 0)
-        diagonal = out++;
-      if (overflow || out != column_size[i + 1]) {
-        counts_differ.store(true, std::memory_order_relaxed);
-        continue;
-      }
+        diagonal = out;
       inner[diagonal] = i;
       values[diagonal] = sum;
     }
@@ -832,46 +876,45 @@ heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd&
   if (H.rows() != points.cols())
     throw std::invalid_argument("heatKernelQuadraticForms: H must have one row per point");
   const detail::RadiusGrid& grid = pairs.grid();
-  const double r2 = pairs.squaredRadius();
-  const Eigen::Index n = H.cols();
+  const Eigen::Index fields = H.cols();
   const int cells = grid.cellCount();
   // Rows of H in grid order, contiguous (n values per point): each cell reads the rows of its
   // candidates, which are then reused from cache by every query of the cell.
-  Eigen::MatrixXd rows(n, grid.finiteCount());
+  Eigen::MatrixXd rows(fields, grid.finiteCount());
   for (int s = 0; s < grid.finiteCount(); ++s)
     rows.col(s) = H.row(grid.pointAt(s)).transpose();
   // h^T S h = sum over unordered coupled pairs of w_ij (h_i - h_j)^2 (S 1 = 0): a sum of positive
   // terms, so no cancellation between the diagonal and the off-diagonal part. Each pair is counted
   // once (j > i). Partial sums per cell, added in cell order: the result does not depend on the
   // thread count or the schedule.
-  Eigen::MatrixXd partial = Eigen::MatrixXd::Zero(n, cells);
+  Eigen::MatrixXd partial = Eigen::MatrixXd::Zero(fields, cells);
   detail::ParallelProgress pair_progress(&progress, grid.finiteCount());
-  detail::forEachCellWithScratch<HeatKernelPairs::Attributes>(grid, threads, detail::CandidateSet::kAllInGridOrder,
-                                                              [&](detail::CellCandidates& c,
-                                                                  HeatKernelPairs::Attributes& a, int u) {
+  struct FormScratch
+  {
+    HeatKernelPairs::Attributes attributes;
+    std::vector<const double*> partners; // rows of the coupled candidates
+  };
+  detail::forEachCellWithScratch<FormScratch>(grid, threads, detail::CandidateSet::kAllInGridOrder,
+                                              [&](detail::CellCandidates& c, FormScratch& scratch, int u) {
+    HeatKernelPairs::Attributes& a = scratch.attributes;
     pairs.gather(c, a);
     double* acc = partial.col(u).data();
-    // A point's accepted pairs first, then one call of the vector kernel for all of them.
-    thread_local std::vector<const double*> partners;
-    thread_local std::vector<double> weights;
+    // A point's coupled pairs first (j > i: each pair once), then one call of the vector kernel
+    // for all of them.
+    std::vector<const double*>& partners = scratch.partners;
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       const int i = grid.pointAt(si);
-      const double area_i = pairs.area(si);
-      c.distances(grid, si);
-      c.within(r2, si);
-      partners.clear();
-      weights.clear();
-      for (const int k : c.hits) {
-        if (c.index[k] <= i || !pairs.coupled(c, a, si, k))
-          continue;
-        weights.push_back(pairs.weight(a, si, k, area_i, c.d2[k]));
-        partners.push_back(rows.col(c.position[k]).data());
-      }
-      detail::addWeightedSquaredDifferences(rows.col(si).data(), partners.data(), weights.data(), weights.size(), n,
-                                            acc);
+      const int* index = c.index.data();
+      const int n = pairs.coupledCandidates(c, a, si, 0, [index, i](int k) { return index[k] > i; });
+      pairs.weights(a, si, n);
+      partners.resize(static_cast<std::size_t>(n));
+      for (int p = 0; p < n; ++p)
+        partners[p] = rows.col(c.position[a.pairs[p]]).data();
+      detail::addWeightedSquaredDifferences(rows.col(si).data(), partners.data(), a.weights.data(),
+                                            static_cast<std::size_t>(n), fields, acc);
     }
   }, &pair_progress);
-  Eigen::VectorXd forms = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd forms = Eigen::VectorXd::Zero(fields);
   for (int u = 0; u < cells; ++u)
     forms += partial.col(u);
   if (progress)

@@ -19,6 +19,7 @@ target_include_directories(test_blas_block_products PRIVATE ${PROJECT_SOURCE_DIR
 target_link_libraries(test_blas_block_products PRIVATE ${BLAS_LIBRARY}) # dgemm_ / dsyrk_ from the inline header
 target_include_directories(test_radius_graph PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_include_directories(test_sparse_block_product PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_include_directories(test_heat_kernel_pair_kernel PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_include_directories(test_weighted_squared_differences PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 # ---- package checks (ctest scripts, not GoogleTest) ----
