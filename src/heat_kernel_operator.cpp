@@ -226,8 +226,10 @@ estimateSheetNoise(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& norma
   const int threads = static_cast<int>(resolveThreads(num_threads));
   // Straight from the grid, cell by cell (no stored radius graph, no pass in point order): the
   // points of a random-order cloud would otherwise be read from memory at nearly every neighbour.
-  // Candidates in ascending point index, so each point's sum runs in the same order as over a
-  // radius-graph row: the same bits as buildRadiusGraph followed by a loop over its rows.
+  // Each point's hits are put in ascending point index, so its sum runs in the same order as over
+  // a radius-graph row: the same bits as buildRadiusGraph followed by a loop over its rows. Why
+  // per point and not per cell (CandidateSet::kAllByPointIndex): at radius 2h a cell holds ~5
+  // points and ~120 candidates, but a point only ~13 hits; sorting the hits is the cheaper sort.
   const detail::RadiusGrid grid(points, 2.0 * spacing, threads);
   const double r2 = grid.squaredRadius();
   const int F = grid.finiteCount();
@@ -239,10 +241,12 @@ estimateSheetNoise(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& norma
     const double* n = &grid_normals[3 * static_cast<std::size_t>(s)];
     return Eigen::Vector3d(n[0], n[1], n[2]);
   };
-  detail::forEachCell(grid, threads, detail::CandidateSet::kAllByPointIndex, [&](detail::CellCandidates& c, int u) {
+  detail::forEachCell(grid, threads, detail::CandidateSet::kAllInGridOrder, [&](detail::CellCandidates& c, int u) {
     for (int si = grid.cellBegin(u); si < grid.cellEnd(u); ++si) {
       c.distances(grid, si);
       c.within(r2, si);
+      const int* index = c.index.data();
+      std::sort(c.hits.begin(), c.hits.end(), [index](int a, int b) { return index[a] < index[b]; });
       const double* q = grid.xyz(si);
       const Eigen::Vector3d pi(q[0], q[1], q[2]);
       const Eigen::Vector3d ni = normalAt(si);

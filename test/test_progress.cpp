@@ -169,14 +169,18 @@ TEST(Progress, AssemblyReportsFromBothPassesAndDoesNotChangeTheOperator)
         threads, rec.callback());
     const std::string what = "assembly, " + std::to_string(threads) + " thread(s)";
     rec.expectWellFormed(what);
-    // Both passes report: some fractions below and some above one half.
-    int below = 0, above = 0;
-    for (double f : rec.fractions) {
-      below += f > 0.0 && f < 0.5 ? 1 : 0;
-      above += f > 0.5 && f < 1.0 ? 1 : 0;
+    // Both passes report: some fractions below and some above one half. Asserted for one thread
+    // only: reports come from the master thread, and with more threads than cores on a loaded
+    // machine the other threads may finish a (millisecond) pass before the master takes a cell.
+    if (threads == 1) {
+      int below = 0, above = 0;
+      for (double f : rec.fractions) {
+        below += f > 0.0 && f < 0.5 ? 1 : 0;
+        above += f > 0.5 && f < 1.0 ? 1 : 0;
+      }
+      EXPECT_GT(below, 0) << what;
+      EXPECT_GT(above, 0) << what;
     }
-    EXPECT_GT(below, 0) << what;
-    EXPECT_GT(above, 0) << what;
     expectSameOperator(plain, with, what);
   }
 }
