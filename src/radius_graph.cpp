@@ -267,6 +267,44 @@ RadiusGrid::candidateRanges(int u, std::array<std::pair<int, int>, 9>& ranges, C
   return nr;
 }
 
+namespace {
+
+/// Sorts keys (point index << 32 | sorted position; point indices distinct, below n) by point
+/// index. Why not only std::sort: a cell of the operator's grid gathers ~1,200 candidates at a
+/// million random points, where a byte-wise radix sort (a pass per byte of n - 1: three at a
+/// million points) costs about a quarter of a comparison sort; small sets keep std::sort.
+void
+sortByPointIndex(std::vector<std::uint64_t>& keys, std::vector<std::uint64_t>& scratch, int n)
+{
+  constexpr std::size_t kRadixFrom = 256;
+  if (keys.size() < kRadixFrom) {
+    std::sort(keys.begin(), keys.end());
+    return;
+  }
+  scratch.resize(keys.size());
+  std::uint64_t* from = keys.data();
+  std::uint64_t* to = scratch.data();
+  const std::size_t m = keys.size();
+  int passes = 0;
+  for (std::uint32_t top = static_cast<std::uint32_t>(std::max(n - 1, 0)); passes == 0 || top != 0; top >>= 8)
+    ++passes;
+  for (int pass = 0; pass < passes; ++pass) {
+    const int shift = 32 + 8 * pass;
+    std::array<std::uint32_t, 257> start{};
+    for (std::size_t k = 0; k < m; ++k)
+      ++start[((from[k] >> shift) & 0xffu) + 1];
+    for (int b = 0; b < 256; ++b)
+      start[b + 1] += start[b];
+    for (std::size_t k = 0; k < m; ++k) // stable: earlier bytes' order is kept within a bucket
+      to[start[(from[k] >> shift) & 0xffu]++] = from[k];
+    std::swap(from, to);
+  }
+  if (from != keys.data())
+    keys.swap(scratch);
+}
+
+} // namespace
+
 void
 CellCandidates::gather(const RadiusGrid& grid, int u, CandidateSet set)
 {
@@ -297,7 +335,7 @@ CellCandidates::gather(const RadiusGrid& grid, int u, CandidateSet set)
     for (int r = 0; r < nr; ++r)
       for (int s = ranges[r].first; s < ranges[r].second; ++s)
         keys[k++] = (static_cast<std::uint64_t>(grid.pointAt(s)) << 32) | static_cast<std::uint32_t>(s);
-    std::sort(keys.begin(), keys.end());
+    sortByPointIndex(keys, sort_scratch, grid.size());
     for (k = 0; k < m; ++k) {
       const int s = static_cast<int>(keys[k] & 0xffffffffu);
       position[k] = s;

@@ -104,7 +104,8 @@ struct CellCandidates
   std::vector<int> position; ///< sorted position of candidate k
   std::vector<double> x, y, z;
   std::vector<double> d2; ///< squared distances to the current query (see distances())
-  std::vector<std::uint64_t> keys; ///< sort scratch
+  std::vector<std::uint64_t> keys;         ///< sort scratch
+  std::vector<std::uint64_t> sort_scratch; ///< sort scratch
   std::vector<int> hits;           ///< see within()
   RadiusGrid::ColumnHint hint;     ///< the last gathered cell's column searches
 
