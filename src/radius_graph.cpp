@@ -128,6 +128,47 @@ gallopPartitionPoint(It first, It last, Pred pred)
 
 namespace detail {
 
+namespace {
+
+/// Bits needed for v >= 0 (0 for 0).
+int
+bitWidth(std::int64_t v)
+{
+  int bits = 0;
+  for (; v > 0; v >>= 1)
+    ++bits;
+  return bits;
+}
+
+/// A point's cell packed into one integer (see the RadiusGrid constructor) and its index.
+struct PackedCellKey
+{
+  std::uint64_t cell;
+  int index;
+};
+
+/// Stable LSD radix sort of keys by cell, whose values are below 2^bits: 11-bit digits.
+void
+stableRadixSort(std::vector<PackedCellKey>& keys, int bits)
+{
+  constexpr int kDigit = 11;
+  std::vector<PackedCellKey> other(keys.size());
+  std::vector<std::size_t> start((std::size_t(1) << kDigit) + 1);
+  for (int shift = 0; shift < bits; shift += kDigit) {
+    std::fill(start.begin(), start.end(), 0);
+    const std::uint64_t mask = (std::uint64_t(1) << kDigit) - 1;
+    for (const PackedCellKey& k : keys)
+      ++start[((k.cell >> shift) & mask) + 1];
+    for (std::size_t b = 1; b < start.size(); ++b)
+      start[b] += start[b - 1];
+    for (const PackedCellKey& k : keys)
+      other[start[(k.cell >> shift) & mask]++] = k;
+    keys.swap(other);
+  }
+}
+
+} // namespace
+
 RadiusGrid::RadiusGrid(const Eigen::Matrix3Xd& points, double radius, int threads)
 {
   // radius^2 must be finite too: with r^2 = inf the test d2 <= r^2 would accept overflowed
@@ -171,38 +212,35 @@ RadiusGrid::RadiusGrid(const Eigen::Matrix3Xd& points, double radius, int thread
                                        makeAxisMap(lo2, hi2, radius)};
 
   // All finite points sorted by (cell, index): a total order, so everything below is deterministic
-  // and independent of the thread count. Cell coordinates below 2^21 (every cloud short of ~10^6
-  // radii across) are packed into one 64-bit key: sorting (key, index) pairs of 16 bytes is about
-  // twice as fast as comparing coordinate tuples of 32-byte entries. Either sort runs on the threads.
+  // and independent of the thread count. When every cell coordinate fits in 21 bits (every cloud
+  // short of ~10^6 radii across), the three are packed into one key with just the bits the
+  // largest needs (the order of the tuples kept) and sorted by a stable radix sort: the keys are
+  // made in ascending index, so equal cells keep that order. At a million points that is a few
+  // passes over 16-byte entries, where the comparison sort took 0.1-0.3 s on two threads (the
+  // most with many small cells, e.g. 286,000 cells at radius 2h). Larger coordinates take the
+  // comparison sort of coordinate tuples.
   constexpr std::int64_t kPackedLimit = std::int64_t(1) << 21;
   const bool packed = maps[0].cell(hi0) < kPackedLimit && maps[1].cell(hi1) < kPackedLimit &&
                       maps[2].cell(hi2) < kPackedLimit;
   std::vector<GridEntry> sorted(static_cast<std::size_t>(finite_count));
   if (packed) {
-    struct Key
-    {
-      std::uint64_t cell;
-      int index;
-      bool
-      operator<(const Key& o) const
-      {
-        return cell < o.cell || (cell == o.cell && index < o.index);
-      }
-    };
-    std::vector<Key> keys(static_cast<std::size_t>(finite_count));
+    // cell() is monotone, so the cell of the largest coordinate is the largest cell.
+    const int b1 = bitWidth(maps[1].cell(hi1)), b2 = bitWidth(maps[2].cell(hi2));
+    const int bits = bitWidth(maps[0].cell(hi0)) + b1 + b2;
+    std::vector<PackedCellKey> keys(static_cast<std::size_t>(finite_count));
 #pragma omp parallel for num_threads(threads) schedule(static)
     for (int t = 0; t < finite_count; ++t) {
       const int i = finite_index[t];
       const auto c = [&](int k) { return static_cast<std::uint64_t>(maps[k].cell(points(k, i))); };
-      keys[t] = Key{(c(0) << 42) | (c(1) << 21) | c(2), i};
+      keys[t] = PackedCellKey{(c(0) << (b1 + b2)) | (c(1) << b2) | c(2), i};
     }
-    parallelSort(keys, threads);
-    constexpr std::uint64_t mask = (std::uint64_t(1) << 21) - 1;
+    stableRadixSort(keys, bits);
+    const std::uint64_t mask1 = (std::uint64_t(1) << b1) - 1, mask2 = (std::uint64_t(1) << b2) - 1;
 #pragma omp parallel for num_threads(threads) schedule(static)
     for (int t = 0; t < finite_count; ++t) {
       const std::uint64_t k = keys[t].cell;
-      sorted[t] = GridEntry{static_cast<std::int64_t>(k >> 42), static_cast<std::int64_t>((k >> 21) & mask),
-                            static_cast<std::int64_t>(k & mask), keys[t].index};
+      sorted[t] = GridEntry{static_cast<std::int64_t>(k >> (b1 + b2)), static_cast<std::int64_t>((k >> b2) & mask1),
+                            static_cast<std::int64_t>(k & mask2), keys[t].index};
     }
   }
   else {
