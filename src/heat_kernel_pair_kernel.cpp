@@ -144,26 +144,32 @@ weightRange(const HeatKernelPairRule& rule, const PairQuery& q, const PairCandid
 
 } // namespace
 
+namespace {
+
+/// The sheet switches for one value of Local.
+template <bool Local>
+[[gnu::always_inline]] inline void
+classifyWithSheetSwitches(const HeatKernelPairRule& rule, const PairQuery& q, const PairCandidates& c, int begin,
+                          int end, double* d2, std::int64_t* status)
+{
+  if (!rule.sheet)
+    classifyRange<Local, false, false>(rule, q, c, begin, end, d2, status);
+  else if (rule.has_noise)
+    classifyRange<Local, true, true>(rule, q, c, begin, end, d2, status);
+  else
+    classifyRange<Local, true, false>(rule, q, c, begin, end, d2, status);
+}
+
+} // namespace
+
 PCL_PBMH_SIMD_CLONES void
 classifyPairs(const HeatKernelPairRule& rule, const PairQuery& q, const PairCandidates& c, int begin, int end,
               double* d2, std::int64_t* status)
 {
-  if (rule.local) {
-    if (!rule.sheet)
-      classifyRange<true, false, false>(rule, q, c, begin, end, d2, status);
-    else if (rule.has_noise)
-      classifyRange<true, true, true>(rule, q, c, begin, end, d2, status);
-    else
-      classifyRange<true, true, false>(rule, q, c, begin, end, d2, status);
-  }
-  else {
-    if (!rule.sheet)
-      classifyRange<false, false, false>(rule, q, c, begin, end, d2, status);
-    else if (rule.has_noise)
-      classifyRange<false, true, true>(rule, q, c, begin, end, d2, status);
-    else
-      classifyRange<false, true, false>(rule, q, c, begin, end, d2, status);
-  }
+  if (rule.local)
+    classifyWithSheetSwitches<true>(rule, q, c, begin, end, d2, status);
+  else
+    classifyWithSheetSwitches<false>(rule, q, c, begin, end, d2, status);
 }
 
 namespace {
