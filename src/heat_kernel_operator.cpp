@@ -553,31 +553,25 @@ public:
   const detail::RadiusGrid& grid() const { return grid_; }
   double squaredRadius() const { return grid_.squaredRadius(); }
 
-  /// Per-thread copies of a cell's candidates (structure of arrays, padded for the kernel) and
-  /// the per-query results: squared distances, statuses, coupled candidates, weights.
+  /// Per-thread copies of the attributes of a cell's candidates (structure of arrays, padded for
+  /// the kernel like CellCandidates' coordinates) and the per-query results: squared distances,
+  /// statuses, coupled candidates, weights.
   struct Attributes
   {
-    std::vector<double> x, y, z, area, nx, ny, nz, noise, rho;
+    std::vector<double> area, nx, ny, nz, noise, rho;
     std::vector<double> d2;
     std::vector<std::int64_t> status;
     std::vector<int> pairs;
     std::vector<double> weights;
   };
 
-  /// Copy the attributes of the cell's candidates (gathered into c) into a, padded by 8 entries
-  /// past the last candidate (coordinates NaN: never within the radius).
+  /// Copy the attributes of the cell's candidates (gathered into c) into a, padded like c's
+  /// coordinates.
   void
   gather(const detail::CellCandidates& c, Attributes& a) const
   {
     const int m = c.size();
-    const std::size_t padded = static_cast<std::size_t>(m) + 8;
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    a.x.assign(c.x.begin(), c.x.end());
-    a.y.assign(c.y.begin(), c.y.end());
-    a.z.assign(c.z.begin(), c.z.end());
-    a.x.resize(padded, nan);
-    a.y.resize(padded, nan);
-    a.z.resize(padded, nan);
+    const std::size_t padded = static_cast<std::size_t>(m) + detail::CellCandidates::kCandidatePadding;
     a.area.resize(padded, 0.0);
     for (int k = 0; k < m; ++k)
       a.area[k] = g_area_[static_cast<std::size_t>(c.position[k])];
@@ -618,7 +612,7 @@ public:
   coupledCandidates(const detail::CellCandidates& c, Attributes& a, int si, int begin, Keep keep) const
   {
     const int m = c.size();
-    detail::classifyPairs(rule_, query(si), view(a), begin, m, a.d2.data(), a.status.data());
+    detail::classifyPairs(rule_, query(si), view(c, a), begin, m, a.d2.data(), a.status.data());
     const std::int64_t* status = a.status.data();
     int* pairs = a.pairs.data();
     const int hits = detail::compactHits(status, begin, m, pairs);
@@ -627,7 +621,7 @@ public:
       const int k = pairs[p];
       std::int64_t s = status[k];
       if (s == detail::kPairUndecided)
-        s = exactlyCoupled(a, si, k) ? detail::kPairCoupled : detail::kPairNotCoupled;
+        s = exactlyCoupled(c, a, si, k) ? detail::kPairCoupled : detail::kPairNotCoupled;
       pairs[n] = k;
       n += static_cast<int>(s == detail::kPairCoupled) & static_cast<int>(keep(k));
     }
@@ -637,9 +631,9 @@ public:
   /// a.weights[p] = w_ij = -S_ij for the first n of a.pairs (coupledCandidates()) of the query at
   /// sorted position si; S_ij and S_ji are bitwise equal (see pairWeights()).
   void
-  weights(Attributes& a, int si, int n) const
+  weights(const detail::CellCandidates& c, Attributes& a, int si, int n) const
   {
-    detail::pairWeights(rule_, query(si), view(a), a.d2.data(), a.pairs.data(), n, a.weights.data());
+    detail::pairWeights(rule_, query(si), view(c, a), a.d2.data(), a.pairs.data(), n, a.weights.data());
   }
 
 private:
@@ -662,12 +656,12 @@ private:
   }
 
   static detail::PairCandidates
-  view(const Attributes& a)
+  view(const detail::CellCandidates& c, const Attributes& a)
   {
     detail::PairCandidates v;
-    v.x = a.x.data();
-    v.y = a.y.data();
-    v.z = a.z.data();
+    v.x = c.x.data();
+    v.y = c.y.data();
+    v.z = c.z.data();
     v.nx = a.nx.empty() ? nullptr : a.nx.data();
     v.ny = a.ny.empty() ? nullptr : a.ny.data();
     v.nz = a.nz.empty() ? nullptr : a.nz.data();
@@ -681,13 +675,13 @@ private:
   /// same numbers as SheetTest's, so the same decision, without reading the point-ordered arrays
   /// at random (noisy clouds send many pairs here).
   bool
-  exactlyCoupled(const Attributes& a, int si, int k) const
+  exactlyCoupled(const detail::CellCandidates& c, const Attributes& a, int si, int k) const
   {
     const double* q = grid_.xyz(si);
     const double* ni = &g_normal_[3 * static_cast<std::size_t>(si)];
     const double allowance = has_noise_ ? sheetNoiseAllowance(g_noise_[si], a.noise[k]) : 0.0;
     return sheetCoupled(Eigen::Vector3d(q[0], q[1], q[2]), Eigen::Vector3d(ni[0], ni[1], ni[2]),
-                        Eigen::Vector3d(a.x[k], a.y[k], a.z[k]), Eigen::Vector3d(a.nx[k], a.ny[k], a.nz[k]),
+                        Eigen::Vector3d(c.x[k], c.y[k], c.z[k]), Eigen::Vector3d(a.nx[k], a.ny[k], a.nz[k]),
                         a.d2[k], allowance, rule_.slack);
   }
 
@@ -826,7 +820,7 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       const int i = grid.pointAt(si);
       const int* position = c.position.data();
       const int n = pairs.coupledCandidates(c, a, si, 0, [position, si](int k) { return position[k] != si; });
-      pairs.weights(a, si, n);
+      pairs.weights(c, a, si, n);
       Eigen::Index out = column_size[i];
       if (out + n + 1 != column_size[i + 1]) {
         counts_differ.store(true, std::memory_order_relaxed);
@@ -910,7 +904,7 @@ heatKernelQuadraticForms(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd&
       const int i = grid.pointAt(si);
       const int* index = c.index.data();
       const int n = pairs.coupledCandidates(c, a, si, 0, [index, i](int k) { return index[k] > i; });
-      pairs.weights(a, si, n);
+      pairs.weights(c, a, si, n);
       partners.resize(static_cast<std::size_t>(n));
       for (int p = 0; p < n; ++p)
         partners[p] = rows.col(c.position[a.pairs[p]]).data();
