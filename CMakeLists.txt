@@ -78,10 +78,13 @@ target_link_libraries(pcl_pbmh
   PRIVATE ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY} ${BLAS_LIBRARY})
 target_compile_options(pcl_pbmh PRIVATE -Wall -Wextra)
 # The heat-kernel pair kernel: no fused multiply-adds, so its clones for every x86-64 level give
-# the same bits (S stays bitwise symmetric and the same on every CPU), and no errno from sqrt, so
-# the square root vectorises (see src/heat_kernel_pair_kernel.h).
+# the same bits (the kernel's part of S is the same on every CPU, and bitwise symmetric); no errno
+# from sqrt, so the square root vectorises; no trapping floating-point compares (nothing here
+# enables FP traps), without which GCC 12 left the weights loop scalar in the x86-64-v3 and
+# baseline clones ("control flow in loop" at the exp's argument clamp). None of the three changes
+# a result bit (the same hash of the kernel's outputs with and without; src/heat_kernel_pair_kernel.h).
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/heat_kernel_pair_kernel.cpp
-  PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno")
+  PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno;-fno-trapping-math")
 # The public headers are C++17: consumers of the installed package get it through the target.
 target_compile_features(pcl_pbmh PUBLIC cxx_std_17)
 set_target_properties(pcl_pbmh PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})

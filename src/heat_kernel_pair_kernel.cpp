@@ -1,9 +1,9 @@
 /*
  * pcl_pbmh (internal): the heat-kernel operator's pair kernel (heat_kernel_pair_kernel.h): plain
  * loops that GCC vectorises (-O3) in each clone of PCL_PBMH_SIMD_CLONES. Compiled with
- * -ffp-contract=off and -fno-math-errno (see CMakeLists.txt): no fused multiply-adds, so the
- * vector lanes, the scalar remainders and every clone give the same bits, and a vector square
- * root.
+ * -ffp-contract=off, -fno-math-errno and -fno-trapping-math (see CMakeLists.txt): no fused
+ * multiply-adds, so the vector lanes, the scalar remainders and every clone give the same bits;
+ * a vector square root; and vector selects for the compares (the exp's clamp) in every clone.
  */
 #include "heat_kernel_pair_kernel.h"
 #include "simd_lanes.h"
