@@ -553,9 +553,8 @@ public:
   const detail::RadiusGrid& grid() const { return grid_; }
   double squaredRadius() const { return grid_.squaredRadius(); }
 
-  /// Per-thread copies of the attributes of a cell's candidates (structure of arrays, padded for
-  /// the kernel like CellCandidates' coordinates) and the per-query results: squared distances,
-  /// statuses, coupled candidates, weights.
+  /// Per-thread copies of the attributes of a cell's candidates (structure of arrays) and the
+  /// per-query results: squared distances, statuses, coupled candidates, weights.
   struct Attributes
   {
     std::vector<double> area, nx, ny, nz, noise, rho;
@@ -565,25 +564,24 @@ public:
     std::vector<double> weights;
   };
 
-  /// Copy the attributes of the cell's candidates (gathered into c) into a, padded like c's
-  /// coordinates.
+  /// Copy the attributes of the cell's candidates (gathered into c) into a and size its results.
   void
   gather(const detail::CellCandidates& c, Attributes& a) const
   {
     const int m = c.size();
-    const std::size_t padded = static_cast<std::size_t>(m) + detail::CellCandidates::kCandidatePadding;
-    a.area.resize(padded, 0.0);
+    const std::size_t size = static_cast<std::size_t>(m);
+    a.area.resize(size);
     for (int k = 0; k < m; ++k)
       a.area[k] = g_area_[static_cast<std::size_t>(c.position[k])];
     if (local_) {
-      a.rho.resize(padded, 1.0);
+      a.rho.resize(size);
       for (int k = 0; k < m; ++k)
         a.rho[k] = g_rho_[static_cast<std::size_t>(c.position[k])];
     }
     if (sheet_) {
-      a.nx.resize(padded, 0.0);
-      a.ny.resize(padded, 0.0);
-      a.nz.resize(padded, 0.0);
+      a.nx.resize(size);
+      a.ny.resize(size);
+      a.nz.resize(size);
       for (int k = 0; k < m; ++k) {
         const std::size_t s = static_cast<std::size_t>(c.position[k]);
         a.nx[k] = g_normal_[3 * s];
@@ -592,14 +590,15 @@ public:
       }
     }
     if (has_noise_) {
-      a.noise.resize(padded, 0.0);
+      a.noise.resize(size);
       for (int k = 0; k < m; ++k)
         a.noise[k] = g_noise_[static_cast<std::size_t>(c.position[k])];
     }
-    a.d2.resize(padded);
-    a.status.resize(padded);
-    a.pairs.resize(padded);
-    a.weights.resize(padded);
+    a.d2.resize(size);
+    a.weights.resize(size);
+    // compactHits reads the statuses and writes the hits in blocks of 8.
+    a.status.resize(size + 8);
+    a.pairs.resize(size + 8);
   }
 
   /** \brief The candidates k in [begin, c.size()) coupled to the query at sorted position si and

@@ -48,11 +48,10 @@ struct PairQuery
   double area;       ///< Voronoi area (weights)
 };
 
-/** \brief A cell's candidates as a structure of arrays. classifyPairs() reads x, y, z (and the
- *  rule's other arrays) up to 8 entries past the last candidate it is asked about; the caller
- *  pads them (x, y, z with NaN: a NaN distance is never within the radius). Arrays the rule does
- *  not use (normals without the sheet rule, noise without noise, rho without a local heat time)
- *  may be null. */
+/** \brief A cell's candidates as a structure of arrays, read only at the candidates asked about.
+ *  A candidate with a NaN coordinate is never coupled (a NaN distance is never within the
+ *  radius). Arrays the rule does not use (normals without the sheet rule, noise without noise,
+ *  rho without a local heat time) may be null. */
 struct PairCandidates
 {
   const double* x = nullptr;
@@ -81,8 +80,7 @@ constexpr std::int64_t kPairUndecided = 2;
  * when max(|n_q . e|, |n_k . e|) + margin |e| <= slack |e| + allowance (e = q - c_k), which
  * implies the exact sheet rule, else kPairUndecided. The query itself, if among the candidates,
  * gets kPairCoupled or kPairUndecided at d2 = 0: the caller skips it.
- * \param[out] d2, status written for [begin, end) and up to 7 entries past end (scratch: the
- *             caller sizes them like the candidates, padding included) */
+ * \param[out] d2, status written for [begin, end) */
 void
 classifyPairs(const HeatKernelPairRule& rule, const PairQuery& q, const PairCandidates& c, int begin, int end,
               double* d2, std::int64_t* status);
@@ -90,7 +88,7 @@ classifyPairs(const HeatKernelPairRule& rule, const PairQuery& q, const PairCand
 /** \brief hits[0, n) = the candidates k in [begin, end) whose status is not kPairNotCoupled, in
  *  ascending order; returns n. With AVX-512 (checked at run time) eight statuses at a time by a
  *  compress instruction; otherwise one at a time, branch-free.
- * \param[in] status as classifyPairs() wrote it, readable up to 7 entries past end
+ * \param[in] status as classifyPairs() wrote it, readable (any values) up to 7 entries past end
  * \param[out] hits room for end - begin + 8 entries (up to 8 past n are scratch) */
 int
 compactHits(const std::int64_t* status, int begin, int end, int* hits);

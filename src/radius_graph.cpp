@@ -393,10 +393,6 @@ CellCandidates::gather(const RadiusGrid& grid, int u, CandidateSet set)
     y[k] = p[1];
     z[k] = p[2];
   }
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  x.resize(static_cast<std::size_t>(m) + kCandidatePadding, nan);
-  y.resize(static_cast<std::size_t>(m) + kCandidatePadding, nan);
-  z.resize(static_cast<std::size_t>(m) + kCandidatePadding, nan);
 }
 
 namespace {

@@ -100,13 +100,9 @@ enum class CandidateSet
  * with no per-row sort (a per-row sort of ~400 entries costs more than the whole distance loop). */
 struct CellCandidates
 {
-  /// x, y and z hold this many NaN entries past the last candidate, so that vector kernels may
-  /// read whole blocks of 8 (a NaN distance is never within a radius).
-  static constexpr int kCandidatePadding = 8;
-
   std::vector<int> index;    ///< point index of candidate k
   std::vector<int> position; ///< sorted position of candidate k
-  std::vector<double> x, y, z; ///< coordinates of candidate k, then kCandidatePadding NaNs
+  std::vector<double> x, y, z;
   std::vector<double> d2; ///< squared distances to the current query (see distances())
   std::vector<std::uint64_t> keys;         ///< sort scratch
   std::vector<std::uint64_t> sort_scratch; ///< sort scratch
