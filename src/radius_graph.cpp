@@ -147,23 +147,24 @@ struct PackedCellKey
   int index;
 };
 
-/// Stable LSD radix sort of keys by cell, whose values are below 2^bits: 11-bit digits.
+/// Stable LSD radix sort of v by key(e) < 2^bits, `digit` bits per pass (scratch: the same size
+/// as v afterwards). Stable, so entries with equal keys keep their order.
+template <typename T, typename Key>
 void
-stableRadixSort(std::vector<PackedCellKey>& keys, int bits)
+stableRadixSort(std::vector<T>& v, std::vector<T>& scratch, int bits, int digit, Key key)
 {
-  constexpr int kDigit = 11;
-  std::vector<PackedCellKey> other(keys.size());
-  std::vector<std::size_t> start((std::size_t(1) << kDigit) + 1);
-  for (int shift = 0; shift < bits; shift += kDigit) {
+  scratch.resize(v.size());
+  std::vector<std::size_t> start((std::size_t(1) << digit) + 1);
+  const std::uint64_t mask = (std::uint64_t(1) << digit) - 1;
+  for (int shift = 0; shift < bits; shift += digit) {
     std::fill(start.begin(), start.end(), 0);
-    const std::uint64_t mask = (std::uint64_t(1) << kDigit) - 1;
-    for (const PackedCellKey& k : keys)
-      ++start[((k.cell >> shift) & mask) + 1];
+    for (const T& e : v)
+      ++start[((key(e) >> shift) & mask) + 1];
     for (std::size_t b = 1; b < start.size(); ++b)
       start[b] += start[b - 1];
-    for (const PackedCellKey& k : keys)
-      other[start[(k.cell >> shift) & mask]++] = k;
-    keys.swap(other);
+    for (const T& e : v)
+      scratch[start[(key(e) >> shift) & mask]++] = e;
+    v.swap(scratch);
   }
 }
 
@@ -234,7 +235,8 @@ RadiusGrid::RadiusGrid(const Eigen::Matrix3Xd& points, double radius, int thread
       const auto c = [&](int k) { return static_cast<std::uint64_t>(maps[k].cell(points(k, i))); };
       keys[t] = PackedCellKey{(c(0) << (b1 + b2)) | (c(1) << b2) | c(2), i};
     }
-    stableRadixSort(keys, bits);
+    std::vector<PackedCellKey> scratch;
+    stableRadixSort(keys, scratch, bits, 11, [](const PackedCellKey& k) { return k.cell; });
     const std::uint64_t mask1 = (std::uint64_t(1) << b1) - 1, mask2 = (std::uint64_t(1) << b2) - 1;
 #pragma omp parallel for num_threads(threads) schedule(static)
     for (int t = 0; t < finite_count; ++t) {
@@ -319,26 +321,7 @@ sortByPointIndex(std::vector<std::uint64_t>& keys, std::vector<std::uint64_t>& s
     std::sort(keys.begin(), keys.end());
     return;
   }
-  scratch.resize(keys.size());
-  std::uint64_t* from = keys.data();
-  std::uint64_t* to = scratch.data();
-  const std::size_t m = keys.size();
-  int passes = 0;
-  for (std::uint32_t top = static_cast<std::uint32_t>(std::max(n - 1, 0)); passes == 0 || top != 0; top >>= 8)
-    ++passes;
-  for (int pass = 0; pass < passes; ++pass) {
-    const int shift = 32 + 8 * pass;
-    std::array<std::uint32_t, 257> start{};
-    for (std::size_t k = 0; k < m; ++k)
-      ++start[((from[k] >> shift) & 0xffu) + 1];
-    for (int b = 0; b < 256; ++b)
-      start[b + 1] += start[b];
-    for (std::size_t k = 0; k < m; ++k) // stable: earlier bytes' order is kept within a bucket
-      to[start[(from[k] >> shift) & 0xffu]++] = from[k];
-    std::swap(from, to);
-  }
-  if (from != keys.data())
-    keys.swap(scratch);
+  stableRadixSort(keys, scratch, bitWidth(std::max(n - 1, 0)), 8, [](std::uint64_t k) { return k >> 32; });
 }
 
 } // namespace
