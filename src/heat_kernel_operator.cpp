@@ -320,9 +320,48 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       sample_index[static_cast<std::size_t>(s)] = static_cast<int>(i);
       sample_reach[static_cast<std::size_t>(s)] = c * std::sqrt(widest_rung * h2 * rho) * (1.0 + 1e-6) + 1e-6 * spacing;
     }
-    const std::vector<std::vector<int>> near =
+    std::vector<std::vector<int>> near =
         detail::pointsNearQueries(points, sample_index, sample_reach, static_cast<int>(resolveThreads(0)));
     const double m0_expected = 1.0 - std::exp(-c * c / 4.0);
+    // Per sample, what its coupled neighbours contribute independently of the candidate t:
+    // squared distance, tangent offset, area, pair factor. Computed once for every candidate
+    // (the ladder's and each refinement step's), not once per call below: reading the neighbours'
+    // columns is a cache miss per neighbour on a random-order cloud, and the sheet test is not
+    // free. ~600 neighbours per sample at the widest rung, i.e. ~60 MB for 2,000 samples.
+    struct SamplePairs
+    {
+      bool finite = false;
+      std::vector<double> d2, area, factor;
+      std::vector<Eigen::Vector3d> dt;
+    };
+    std::vector<SamplePairs> sample_pairs(static_cast<std::size_t>(samples));
+#pragma omp parallel for num_threads(resolveThreads(0)) schedule(dynamic, 16)
+    for (Eigen::Index s = 0; s < samples; ++s) {
+      const Eigen::Index i = sample_index[static_cast<std::size_t>(s)];
+      SamplePairs& sp = sample_pairs[static_cast<std::size_t>(s)];
+      if (!points.col(i).allFinite())
+        continue;
+      sp.finite = true;
+      const Eigen::Vector3d n = normals.col(i);
+      const Eigen::Matrix3d tangent = Eigen::Matrix3d::Identity() - n * n.transpose();
+      const SheetTest coupled{points, normals, sheet_noise, options.coupling == SheetCoupling::kNormalConsistent};
+      const std::vector<int>& candidates = near[static_cast<std::size_t>(s)];
+      sp.d2.reserve(candidates.size());
+      sp.area.reserve(candidates.size());
+      sp.factor.reserve(candidates.size());
+      sp.dt.reserve(candidates.size());
+      for (const int j : candidates) {
+        const Eigen::Vector3d d = points.col(j) - points.col(i);
+        const double d2 = d.squaredNorm();
+        if (!coupled(i, j, d2))
+          continue;
+        sp.d2.push_back(d2);
+        sp.area.push_back(areas(j));
+        sp.factor.push_back(pairFactor(i, j));
+        sp.dt.push_back(tangent * d);
+      }
+    }
+    std::vector<std::vector<int>>().swap(near);
     // 90th percentile over the samples of the moment error of each candidate factor (t = f h^2),
     // measured with the kernel truncated at c sqrt(t).
     auto momentErrors = [&](const std::vector<double>& candidates) {
@@ -331,64 +370,45 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       // (neither votes, see below).
       std::vector<std::vector<double>> errors(
           count, std::vector<double>(samples, std::numeric_limits<double>::quiet_NaN()));
-#pragma omp parallel num_threads(resolveThreads(0))
-      {
-        // Per coupled neighbour, what does not depend on the candidate t (computed once, not once
-        // per candidate): squared distance, tangent offset, area, pair factor.
-        std::vector<double> pair_d2, pair_area, pair_factor;
-        std::vector<Eigen::Vector3d> pair_dt;
-#pragma omp for schedule(dynamic, 16)
-        for (Eigen::Index s = 0; s < samples; ++s) {
-          const Eigen::Index i = sample_index[static_cast<std::size_t>(s)];
-          if (!points.col(i).allFinite())
-            continue;
-          const Eigen::Vector3d n = normals.col(i);
-          const Eigen::Matrix3d tangent = Eigen::Matrix3d::Identity() - n * n.transpose();
-          const SheetTest coupled{points, normals, sheet_noise, options.coupling == SheetCoupling::kNormalConsistent};
-          pair_d2.clear();
-          pair_area.clear();
-          pair_factor.clear();
-          pair_dt.clear();
-          for (const int j : near[static_cast<std::size_t>(s)]) {
-            const Eigen::Vector3d d = points.col(j) - points.col(i);
-            const double d2 = d.squaredNorm();
-            if (!coupled(i, j, d2))
+#pragma omp parallel for num_threads(resolveThreads(0)) schedule(dynamic, 16)
+      for (Eigen::Index s = 0; s < samples; ++s) {
+        const Eigen::Index i = sample_index[static_cast<std::size_t>(s)];
+        const SamplePairs& sp = sample_pairs[static_cast<std::size_t>(s)];
+        if (!sp.finite)
+          continue;
+        const std::vector<double>& pair_d2 = sp.d2;
+        const std::vector<double>& pair_area = sp.area;
+        const std::vector<double>& pair_factor = sp.factor;
+        const std::vector<Eigen::Vector3d>& pair_dt = sp.dt;
+        for (std::size_t k = 0; k < count; ++k) {
+          const double t = candidates[k] * h2 * (local ? heat_time_scale(i) : 1.0); // at point i
+          double m0 = 0.0;
+          Eigen::Vector3d m1 = Eigen::Vector3d::Zero();
+          Eigen::Matrix3d m2 = Eigen::Matrix3d::Zero();
+          for (std::size_t q = 0; q < pair_d2.size(); ++q) {
+            const double d2 = pair_d2[q];
+            const double t_pair = candidates[k] * h2 * pair_factor[q];
+            if (d2 > c * c * t_pair)
               continue;
-            pair_d2.push_back(d2);
-            pair_area.push_back(areas(j));
-            pair_factor.push_back(pairFactor(i, j));
-            pair_dt.push_back(tangent * d);
+            const double g = pair_area[q] * std::exp(-d2 / (4.0 * t_pair)) / (4.0 * M_PI * t_pair);
+            const Eigen::Vector3d& dt = pair_dt[q];
+            m0 += g;
+            m1 += g * dt;
+            m2 += g * (dt * dt.transpose());
           }
-          for (std::size_t k = 0; k < count; ++k) {
-            const double t = candidates[k] * h2 * (local ? heat_time_scale(i) : 1.0); // at point i
-            double m0 = 0.0;
-            Eigen::Vector3d m1 = Eigen::Vector3d::Zero();
-            Eigen::Matrix3d m2 = Eigen::Matrix3d::Zero();
-            for (std::size_t q = 0; q < pair_d2.size(); ++q) {
-              const double d2 = pair_d2[q];
-              const double t_pair = candidates[k] * h2 * pair_factor[q];
-              if (d2 > c * c * t_pair)
-                continue;
-              const double g = pair_area[q] * std::exp(-d2 / (4.0 * t_pair)) / (4.0 * M_PI * t_pair);
-              const Eigen::Vector3d& dt = pair_dt[q];
-              m0 += g;
-              m1 += g * dt;
-              m2 += g * (dt * dt.transpose());
-            }
-            // Anisotropy of the tangent second-moment tensor: 0 for the continuous kernel on any
-            // smooth surface to first order (curvature changes its size by O(t kappa^2), not its
-            // shape on a sphere), but large when the sampling is too coarse along one direction
-            // (a lattice finer along one axis) or too irregular for the kernel.
-            const Eigen::Vector3d e =
-                Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m2, Eigen::EigenvaluesOnly).eigenvalues();
-            const double anisotropy = (e(2) - e(1)) / std::max(e(2) + e(1), std::numeric_limits<double>::min());
-            // A kernel cut by a boundary has its centroid displaced by ~1.1 sqrt(t) (half-plane);
-            // no t fixes such a point, so it does not vote. Interior quadrature noise stays far below.
-            const bool cut_by_boundary = m1.norm() > 0.3 * std::sqrt(t) * m0;
-            errors[k][static_cast<std::size_t>(s)] = cut_by_boundary
-                                                         ? std::numeric_limits<double>::quiet_NaN()
-                                                         : std::max(std::abs(m0 / m0_expected - 1.0), anisotropy);
-          }
+          // Anisotropy of the tangent second-moment tensor: 0 for the continuous kernel on any
+          // smooth surface to first order (curvature changes its size by O(t kappa^2), not its
+          // shape on a sphere), but large when the sampling is too coarse along one direction
+          // (a lattice finer along one axis) or too irregular for the kernel.
+          const Eigen::Vector3d e =
+              Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m2, Eigen::EigenvaluesOnly).eigenvalues();
+          const double anisotropy = (e(2) - e(1)) / std::max(e(2) + e(1), std::numeric_limits<double>::min());
+          // A kernel cut by a boundary has its centroid displaced by ~1.1 sqrt(t) (half-plane);
+          // no t fixes such a point, so it does not vote. Interior quadrature noise stays far below.
+          const bool cut_by_boundary = m1.norm() > 0.3 * std::sqrt(t) * m0;
+          errors[k][static_cast<std::size_t>(s)] = cut_by_boundary
+                                                       ? std::numeric_limits<double>::quiet_NaN()
+                                                       : std::max(std::abs(m0 / m0_expected - 1.0), anisotropy);
         }
       }
       std::vector<double> result(count);

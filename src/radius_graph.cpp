@@ -458,7 +458,13 @@ pointsNearQueries(const Eigen::Matrix3Xd& points, const std::vector<int>& querie
         for (std::int64_t dz = -1; dz <= 1; ++dz)
           slot_of.emplace(CellKey{c.cx + dx, c.cy + dy, c.cz + dz}, static_cast<int>(slot_of.size()));
   }
-  std::vector<std::vector<int>> bucket(slot_of.size());
+  // Each point's slot (-1: no query near its cell), in parallel: the map is only read here.
+  // Then the buckets as one counting sort by slot, each holding its points' coordinates next to
+  // their indices, so a query reads its 27 buckets contiguously instead of every candidate's
+  // column at random (a random-order cloud misses the cache at nearly every candidate).
+  const int slots = static_cast<int>(slot_of.size());
+  std::vector<int> slot_of_point(static_cast<std::size_t>(n), -1);
+#pragma omp parallel for num_threads(std::max(threads, 1)) schedule(static)
   for (Eigen::Index j = 0; j < n; ++j) {
     bool inside = true; // false for a non-finite coordinate too
     for (int k = 0; k < 3; ++k)
@@ -467,10 +473,31 @@ pointsNearQueries(const Eigen::Matrix3Xd& points, const std::vector<int>& querie
       continue;
     const auto it = slot_of.find(cellOf(j));
     if (it != slot_of.end())
-      bucket[static_cast<std::size_t>(it->second)].push_back(static_cast<int>(j));
+      slot_of_point[static_cast<std::size_t>(j)] = it->second;
   }
+  std::vector<std::size_t> bucket_begin(static_cast<std::size_t>(slots) + 1, 0);
+  for (const int b : slot_of_point)
+    if (b >= 0)
+      ++bucket_begin[static_cast<std::size_t>(b) + 1];
+  for (int b = 0; b < slots; ++b)
+    bucket_begin[b + 1] += bucket_begin[b];
+  std::vector<int> member(bucket_begin[slots]);
+  std::vector<double> member_xyz(3 * bucket_begin[slots]);
+  {
+    std::vector<std::size_t> next(bucket_begin.begin(), bucket_begin.end() - 1);
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const int b = slot_of_point[static_cast<std::size_t>(j)];
+      if (b < 0)
+        continue;
+      const std::size_t t = next[static_cast<std::size_t>(b)]++;
+      member[t] = static_cast<int>(j);
+      for (int k = 0; k < 3; ++k)
+        member_xyz[3 * t + k] = points(k, j);
+    }
+  }
+  std::vector<int>().swap(slot_of_point);
 
-  const auto& slots = slot_of; // read-only from here on: shared by the threads
+  const auto& slots_of = slot_of; // read-only from here on: shared by the threads
   const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(queries.size());
 #pragma omp parallel num_threads(std::max(threads, 1))
   {
@@ -482,15 +509,18 @@ pointsNearQueries(const Eigen::Matrix3Xd& points, const std::vector<int>& querie
         continue;
       const double r2 = radii[static_cast<std::size_t>(q)] * radii[static_cast<std::size_t>(q)];
       const CellKey c = cellOf(i);
+      const Eigen::Vector3d pi = points.col(i);
       hits.clear();
       for (std::int64_t dx = -1; dx <= 1; ++dx)
         for (std::int64_t dy = -1; dy <= 1; ++dy)
-          for (std::int64_t dz = -1; dz <= 1; ++dz)
-            for (const int j : bucket[static_cast<std::size_t>(slots.at(CellKey{c.cx + dx, c.cy + dy, c.cz + dz}))]) {
-              const double d2 = (points.col(j) - points.col(i)).squaredNorm();
+          for (std::int64_t dz = -1; dz <= 1; ++dz) {
+            const std::size_t b = static_cast<std::size_t>(slots_of.at(CellKey{c.cx + dx, c.cy + dy, c.cz + dz}));
+            for (std::size_t t = bucket_begin[b]; t < bucket_begin[b + 1]; ++t) {
+              const double d2 = (Eigen::Map<const Eigen::Vector3d>(&member_xyz[3 * t]) - pi).squaredNorm();
               if (d2 <= r2)
-                hits.emplace_back(d2, j);
+                hits.emplace_back(d2, member[t]);
             }
+          }
       std::sort(hits.begin(), hits.end(), [&points](const std::pair<double, int>& a, const std::pair<double, int>& b) {
         if (a.first != b.first)
           return a.first < b.first;

@@ -238,11 +238,13 @@ forEachCell(const RadiusGrid& grid, int threads, CandidateSet set, Fn&& fn, Para
  * Why not a kd-tree or a RadiusGrid over all N points: the heat-time selection asks this for
  * ~2,000 sample points of clouds of up to millions, and indexing all N points (a FLANN kd-tree
  * build: 0.3-0.4 s on one thread at 1M points) costs far more than dropping each point into the
- * grid cell of the queries near it (one hash lookup per point).
+ * grid cell of the queries near it (one hash lookup per point, in parallel; the cells' points
+ * are then stored contiguously with their coordinates, so a query does not read the cloud at
+ * random: 0.21 s -> ~0.06 s for 2,000 queries of ~600 hits on a random 1M-point sphere).
  * \param[in] points 3 x N coordinates; non-finite columns are never returned
  * \param[in] queries column indices in [0, N); a non-finite query gets an empty list
  * \param[in] radii one radius per query, > 0 with a finite square
- * \param[in] threads threads for the per-query scan
+ * \param[in] threads threads for the hash lookups and the per-query scan
  * \return per query q, every column j with (p_j - p_q).squaredNorm() <= radii[q]^2 (q itself
  *         included), ordered by that squared distance, then x, y, z, then index: an order of the
  *         geometry, so a sum over a list does not depend on the point order (except among exact
