@@ -327,39 +327,36 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     // squared distance, tangent offset, area, pair factor. Computed once for every candidate
     // (the ladder's and each refinement step's), not once per call below: reading the neighbours'
     // columns is a cache miss per neighbour on a random-order cloud, and the sheet test is not
-    // free. ~600 neighbours per sample at the widest rung, i.e. ~60 MB for 2,000 samples.
-    struct SamplePairs
-    {
-      bool finite = false;
-      std::vector<double> d2, area, factor;
-      std::vector<Eigen::Vector3d> dt;
-    };
-    std::vector<SamplePairs> sample_pairs(static_cast<std::size_t>(samples));
+    // free. Sample s owns the slice [near_begin[s], near_begin[s] + coupled_count[s]) of flat
+    // arrays sized by its neighbours (~600 per sample at the widest rung, ~60 MB for 2,000
+    // samples): single large allocations, so their memory goes back to the system afterwards.
+    std::vector<std::size_t> near_begin(static_cast<std::size_t>(samples) + 1, 0);
+    for (Eigen::Index s = 0; s < samples; ++s)
+      near_begin[s + 1] = near_begin[s] + near[static_cast<std::size_t>(s)].size();
+    std::vector<int> coupled_count(static_cast<std::size_t>(samples), -1); // -1: non-finite sample
+    std::vector<double> all_d2(near_begin[samples]), all_area(near_begin[samples]), all_factor(near_begin[samples]);
+    std::vector<Eigen::Vector3d> all_dt(near_begin[samples]);
 #pragma omp parallel for num_threads(resolveThreads(0)) schedule(dynamic, 16)
     for (Eigen::Index s = 0; s < samples; ++s) {
       const Eigen::Index i = sample_index[static_cast<std::size_t>(s)];
-      SamplePairs& sp = sample_pairs[static_cast<std::size_t>(s)];
       if (!points.col(i).allFinite())
         continue;
-      sp.finite = true;
       const Eigen::Vector3d n = normals.col(i);
       const Eigen::Matrix3d tangent = Eigen::Matrix3d::Identity() - n * n.transpose();
       const SheetTest coupled{points, normals, sheet_noise, options.coupling == SheetCoupling::kNormalConsistent};
-      const std::vector<int>& candidates = near[static_cast<std::size_t>(s)];
-      sp.d2.reserve(candidates.size());
-      sp.area.reserve(candidates.size());
-      sp.factor.reserve(candidates.size());
-      sp.dt.reserve(candidates.size());
-      for (const int j : candidates) {
+      std::size_t out = near_begin[s];
+      for (const int j : near[static_cast<std::size_t>(s)]) {
         const Eigen::Vector3d d = points.col(j) - points.col(i);
         const double d2 = d.squaredNorm();
         if (!coupled(i, j, d2))
           continue;
-        sp.d2.push_back(d2);
-        sp.area.push_back(areas(j));
-        sp.factor.push_back(pairFactor(i, j));
-        sp.dt.push_back(tangent * d);
+        all_d2[out] = d2;
+        all_area[out] = areas(j);
+        all_factor[out] = pairFactor(i, j);
+        all_dt[out] = tangent * d;
+        ++out;
       }
+      coupled_count[static_cast<std::size_t>(s)] = static_cast<int>(out - near_begin[s]);
     }
     std::vector<std::vector<int>>().swap(near);
     // 90th percentile over the samples of the moment error of each candidate factor (t = f h^2),
@@ -373,19 +370,19 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
 #pragma omp parallel for num_threads(resolveThreads(0)) schedule(dynamic, 16)
       for (Eigen::Index s = 0; s < samples; ++s) {
         const Eigen::Index i = sample_index[static_cast<std::size_t>(s)];
-        const SamplePairs& sp = sample_pairs[static_cast<std::size_t>(s)];
-        if (!sp.finite)
+        const int pairs = coupled_count[static_cast<std::size_t>(s)];
+        if (pairs < 0)
           continue;
-        const std::vector<double>& pair_d2 = sp.d2;
-        const std::vector<double>& pair_area = sp.area;
-        const std::vector<double>& pair_factor = sp.factor;
-        const std::vector<Eigen::Vector3d>& pair_dt = sp.dt;
+        const double* pair_d2 = all_d2.data() + near_begin[s];
+        const double* pair_area = all_area.data() + near_begin[s];
+        const double* pair_factor = all_factor.data() + near_begin[s];
+        const Eigen::Vector3d* pair_dt = all_dt.data() + near_begin[s];
         for (std::size_t k = 0; k < count; ++k) {
           const double t = candidates[k] * h2 * (local ? heat_time_scale(i) : 1.0); // at point i
           double m0 = 0.0;
           Eigen::Vector3d m1 = Eigen::Vector3d::Zero();
           Eigen::Matrix3d m2 = Eigen::Matrix3d::Zero();
-          for (std::size_t q = 0; q < pair_d2.size(); ++q) {
+          for (int q = 0; q < pairs; ++q) {
             const double d2 = pair_d2[q];
             const double t_pair = candidates[k] * h2 * pair_factor[q];
             if (d2 > c * c * t_pair)
