@@ -240,7 +240,8 @@ forEachCell(const RadiusGrid& grid, int threads, CandidateSet set, Fn&& fn, Para
  * build: 0.3-0.4 s on one thread at 1M points) costs far more than dropping each point into the
  * grid cell of the queries near it (one hash lookup per point, in parallel; the cells' points
  * are then stored contiguously with their coordinates, so a query does not read the cloud at
- * random: 0.21 s -> ~0.06 s for 2,000 queries of ~600 hits on a random 1M-point sphere).
+ * random: 0.21 s -> 0.15-0.25 s on a noisy machine for 2,000 queries of ~600 hits on a random
+ * 1M-point sphere; the heat-time selection gained more from gathering its pairs once).
  * \param[in] points 3 x N coordinates; non-finite columns are never returned
  * \param[in] queries column indices in [0, N); a non-finite query gets an empty list
  * \param[in] radii one radius per query, > 0 with a finite square
