@@ -462,7 +462,7 @@ pointsNearQueries(const Eigen::Matrix3Xd& points, const std::vector<int>& querie
   // Then the buckets as one counting sort by slot, each holding its points' coordinates next to
   // their indices, so a query reads its 27 buckets contiguously instead of every candidate's
   // column at random (a random-order cloud misses the cache at nearly every candidate).
-  const int slots = static_cast<int>(slot_of.size());
+  const int slot_count = static_cast<int>(slot_of.size());
   std::vector<int> slot_of_point(static_cast<std::size_t>(n), -1);
 #pragma omp parallel for num_threads(std::max(threads, 1)) schedule(static)
   for (Eigen::Index j = 0; j < n; ++j) {
@@ -475,14 +475,14 @@ pointsNearQueries(const Eigen::Matrix3Xd& points, const std::vector<int>& querie
     if (it != slot_of.end())
       slot_of_point[static_cast<std::size_t>(j)] = it->second;
   }
-  std::vector<std::size_t> bucket_begin(static_cast<std::size_t>(slots) + 1, 0);
+  std::vector<std::size_t> bucket_begin(static_cast<std::size_t>(slot_count) + 1, 0);
   for (const int b : slot_of_point)
     if (b >= 0)
       ++bucket_begin[static_cast<std::size_t>(b) + 1];
-  for (int b = 0; b < slots; ++b)
+  for (int b = 0; b < slot_count; ++b)
     bucket_begin[b + 1] += bucket_begin[b];
-  std::vector<int> member(bucket_begin[slots]);
-  std::vector<double> member_xyz(3 * bucket_begin[slots]);
+  std::vector<int> member(bucket_begin[slot_count]);
+  std::vector<double> member_xyz(3 * bucket_begin[slot_count]);
   {
     std::vector<std::size_t> next(bucket_begin.begin(), bucket_begin.end() - 1);
     for (Eigen::Index j = 0; j < n; ++j) {
@@ -497,7 +497,7 @@ pointsNearQueries(const Eigen::Matrix3Xd& points, const std::vector<int>& querie
   }
   std::vector<int>().swap(slot_of_point);
 
-  const auto& slots_of = slot_of; // read-only from here on: shared by the threads
+  const auto& slots = slot_of; // read-only from here on: shared by the threads
   const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(queries.size());
 #pragma omp parallel num_threads(std::max(threads, 1))
   {
@@ -514,7 +514,7 @@ pointsNearQueries(const Eigen::Matrix3Xd& points, const std::vector<int>& querie
       for (std::int64_t dx = -1; dx <= 1; ++dx)
         for (std::int64_t dy = -1; dy <= 1; ++dy)
           for (std::int64_t dz = -1; dz <= 1; ++dz) {
-            const std::size_t b = static_cast<std::size_t>(slots_of.at(CellKey{c.cx + dx, c.cy + dy, c.cz + dz}));
+            const std::size_t b = static_cast<std::size_t>(slots.at(CellKey{c.cx + dx, c.cy + dy, c.cz + dz}));
             for (std::size_t t = bucket_begin[b]; t < bucket_begin[b + 1]; ++t) {
               const double d2 = (Eigen::Map<const Eigen::Vector3d>(&member_xyz[3 * t]) - pi).squaredNorm();
               if (d2 <= r2)
