@@ -69,7 +69,7 @@ struct PairCandidates
 constexpr std::int64_t kPairNotCoupled = 0;
 constexpr std::int64_t kPairCoupled = 1;
 /// Within both radii, but the sheet rule's fast test did not accept it: the caller decides with
-/// the exact rule (sheetCoupled in heat_kernel_operator.cpp).
+/// the exact rule (sheetCoupled in sheet_rule.h).
 constexpr std::int64_t kPairUndecided = 2;
 
 /** \brief For candidates k in [begin, end): d2[k] = |q - c_k|^2 and status[k].
