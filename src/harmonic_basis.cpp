@@ -21,6 +21,7 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace pcl_pbmh {
@@ -117,7 +118,7 @@ correctHeatKernelEigenvalue(double mu, double t)
 }
 
 bool
-saveHarmonicBasis(const std::string& path, const HarmonicBasis& basis, std::string& error)
+writeHarmonicBasis(std::ostream& out, const HarmonicBasis& basis, std::string& error)
 {
   const std::int64_t N = basis.vectors.rows(), n = basis.vectors.cols();
   if (basis.eigenvalues.size() != n || basis.corrected_eigenvalues.size() != n || basis.mass.size() != N ||
@@ -128,6 +129,59 @@ saveHarmonicBasis(const std::string& path, const HarmonicBasis& basis, std::stri
   Eigen::VectorXd extrapolated = basis.extrapolated_eigenvalues;
   if (extrapolated.size() != n)
     extrapolated = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
+  Writer w(out);
+  w.raw(kMagic, sizeof(kMagic));
+  w.put(kVersion);
+  const std::uint32_t header_bytes = 3 * 8 + 2 * 4 + 2 * 4 + 4 * 8 + 2 * 4;
+  w.put(header_bytes);
+  w.put(N);
+  w.put(n);
+  w.put(static_cast<std::int64_t>(basis.cloud_size));
+  w.put(static_cast<std::int32_t>(basis.component_count));
+  w.put(static_cast<std::int32_t>(basis.reported));
+  const OperatorParameters& p = basis.parameters;
+  w.put(static_cast<std::int32_t>(p.type));
+  w.put(static_cast<std::int32_t>(p.rule));
+  w.put(p.t);
+  w.put(p.delta);
+  w.put(p.spacing);
+  w.put(p.cutoff_correction);
+  w.put(static_cast<std::int32_t>(p.normal_consistent ? 1 : 0));
+  w.put(static_cast<std::int32_t>(0));
+  w.raw(basis.eigenvalues.data(), sizeof(double) * n);
+  w.raw(basis.corrected_eigenvalues.data(), sizeof(double) * n);
+  w.raw(extrapolated.data(), sizeof(double) * n);
+  w.raw(basis.mass.data(), sizeof(double) * N);
+  std::vector<std::int32_t> idx(basis.point_indices.begin(), basis.point_indices.end());
+  w.raw(idx.data(), sizeof(std::int32_t) * N);
+  w.raw(basis.vectors.data(), sizeof(double) * N * n);
+  const std::uint64_t sum = w.checksum();
+  out.write(reinterpret_cast<const char*>(&sum), sizeof(sum));
+out.flush();
+  if (!out) {
+    error = "write error (disk full?)";
+    return false;
+  }
+  return true;
+}
+
+bool
+saveHarmonicBasis(const std::string& path, const HarmonicBasis& basis, std::string& error)
+{
+  // An existing device or FIFO (/dev/null, a pipe) is written to, not replaced by the rename.
+  struct stat st;
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode)) {
+    std::ofstream out(path, std::ios::binary);
+    if (!out) {
+      error = "cannot write '" + path + "'";
+      return false;
+    }
+    if (!writeHarmonicBasis(out, basis, error)) {
+      error = "'" + path + "': " + error;
+      return false;
+    }
+    return true;
+  }
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
@@ -135,39 +189,10 @@ saveHarmonicBasis(const std::string& path, const HarmonicBasis& basis, std::stri
       error = "cannot write '" + path + "'";
       return false;
     }
-    Writer w(out);
-    w.raw(kMagic, sizeof(kMagic));
-    w.put(kVersion);
-    const std::uint32_t header_bytes = 3 * 8 + 2 * 4 + 2 * 4 + 4 * 8 + 2 * 4;
-    w.put(header_bytes);
-    w.put(N);
-    w.put(n);
-    w.put(static_cast<std::int64_t>(basis.cloud_size));
-    w.put(static_cast<std::int32_t>(basis.component_count));
-    w.put(static_cast<std::int32_t>(basis.reported));
-    const OperatorParameters& p = basis.parameters;
-    w.put(static_cast<std::int32_t>(p.type));
-    w.put(static_cast<std::int32_t>(p.rule));
-    w.put(p.t);
-    w.put(p.delta);
-    w.put(p.spacing);
-    w.put(p.cutoff_correction);
-    w.put(static_cast<std::int32_t>(p.normal_consistent ? 1 : 0));
-    w.put(static_cast<std::int32_t>(0));
-    w.raw(basis.eigenvalues.data(), sizeof(double) * n);
-    w.raw(basis.corrected_eigenvalues.data(), sizeof(double) * n);
-    w.raw(extrapolated.data(), sizeof(double) * n);
-    w.raw(basis.mass.data(), sizeof(double) * N);
-    std::vector<std::int32_t> idx(basis.point_indices.begin(), basis.point_indices.end());
-    w.raw(idx.data(), sizeof(std::int32_t) * N);
-    w.raw(basis.vectors.data(), sizeof(double) * N * n);
-    const std::uint64_t sum = w.checksum();
-    out.write(reinterpret_cast<const char*>(&sum), sizeof(sum));
-    out.flush();
-    if (!out) {
+    if (!writeHarmonicBasis(out, basis, error)) {
       out.close();
       std::remove(tmp.c_str());
-      error = "write error on '" + path + "' (disk full?)";
+      error = "'" + path + "': " + error;
       return false;
     }
   }

@@ -275,6 +275,112 @@ TEST(ToolCommonLoad, AsciiWithTooFewLines)
   EXPECT_FALSE(loadCloud(dir.file("s.pcd"), c2, error));
 }
 
+TEST(ToolCommonLoad, AsciiValuesAreCheckedAgainstTheirTypes)
+{
+  // PCL's reader takes "abc" for 0, "1.5.6" for 1.5, wraps 399 in a U1 field to 143 and ignores
+  // lines beyond POINTS: each is refused here, with the line and value named.
+  TempDir dir;
+  const std::string header = "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z label\nSIZE 4 4 4 1\nTYPE F F F U\n"
+                             "COUNT 1 1 1 1\nWIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n";
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"1 abc 3 4\n4 5 6 7\n", "line 1, value 2 'abc'"},
+      {"1 2 3 4\n4 5 1.5.6 7\n", "line 2, value 3 '1.5.6'"},
+      {"1 2 3 399\n4 5 6 7\n", "value 4 '399' is not a U1"},
+      {"1 2 3 -1\n4 5 6 7\n", "value 4 '-1'"},
+      {"1 2 3 2.5\n4 5 6 7\n", "value 4 '2.5'"},
+      {"1 2 3 4\n4 5 6 7\n8 9 10 11\n", "more data lines"},
+  };
+  for (const auto& [data, reason] : bad) {
+    writeBytes(dir.file("bad.pcd"), header + data);
+    pcl::PCLPointCloud2 c2;
+    std::string error;
+    EXPECT_FALSE(loadCloud(dir.file("bad.pcd"), c2, error)) << data;
+    EXPECT_NE(error.find(reason), std::string::npos) << error;
+    EXPECT_EQ(error.find('\n'), std::string::npos);
+  }
+  // What is valid stays valid: nan and inf floats, signs, exponents, 255 in U1, blank lines.
+  writeBytes(dir.file("good.pcd"), header + "nan -inf 1e-3 255\n\n+4 -5.5e2 6 0\n");
+  pcl::PCLPointCloud2 c2;
+  std::string error;
+  ASSERT_TRUE(loadCloud(dir.file("good.pcd"), c2, error)) << error;
+  std::vector<double> label, y;
+  ASSERT_TRUE(getFieldAsDouble(c2, "label", label, error)) << error;
+  ASSERT_TRUE(getFieldAsDouble(c2, "y", y, error)) << error;
+  EXPECT_EQ(label, (std::vector<double>{255, 0}));
+  EXPECT_EQ(y[1], -550.0);
+  // A DATA line that names no format (PCL reads it as ascii) is refused.
+  std::string unknown = header + "1 2 3 4\n4 5 6 7\n";
+  unknown.replace(unknown.find("DATA ascii"), 10, "DATA foo");
+  writeBytes(dir.file("foo.pcd"), unknown);
+  EXPECT_FALSE(loadCloud(dir.file("foo.pcd"), c2, error));
+  EXPECT_NE(error.find("DATA 'foo'"), std::string::npos) << error;
+}
+
+TEST(ToolCommonSave, ViewpointIsKeptFromInputToOutput)
+{
+  TempDir dir;
+  pcl::PointCloud<pcl::PointXYZ> cloud = smallCloud(20);
+  cloud.sensor_origin_ = Eigen::Vector4f(1.0f, -2.0f, 3.5f, 0.0f);
+  cloud.sensor_orientation_ = Eigen::Quaternionf(0.5f, 0.5f, -0.5f, 0.5f);
+  pcl::io::savePCDFileBinary(dir.file("in.pcd"), cloud);
+  pcl::PCLPointCloud2 c2;
+  SensorPose pose;
+  std::string error;
+  ASSERT_TRUE(loadCloud(dir.file("in.pcd"), c2, error, &pose)) << error;
+  EXPECT_EQ(pose.origin, cloud.sensor_origin_);
+  EXPECT_EQ(pose.orientation.coeffs(), cloud.sensor_orientation_.coeffs());
+  for (const bool ascii : {false, true}) {
+    ASSERT_TRUE(saveCloudAtomic(dir.file("out.pcd"), c2, ascii, dir.file("in.pcd"), error, pose)) << error;
+    pcl::PointCloud<pcl::PointXYZ> back;
+    ASSERT_EQ(pcl::io::loadPCDFile(dir.file("out.pcd"), back), 0);
+    EXPECT_TRUE(back.sensor_origin_.isApprox(cloud.sensor_origin_, 1e-6f)) << back.sensor_origin_.transpose();
+    EXPECT_TRUE(back.sensor_orientation_.coeffs().isApprox(cloud.sensor_orientation_.coeffs(), 1e-6f));
+  }
+}
+
+TEST(ToolCommonSave, LinksAreFollowedAndFifosWrittenThrough)
+{
+  TempDir dir;
+  const auto c2 = toCloud2(smallCloud(10));
+  std::string error;
+  // A symbolic link stays a link; the file it names is replaced, or created when it is missing.
+  writeBytes(dir.file("target.txt"), "old");
+  fs::create_symlink("target.txt", dir.file("link.txt"));
+  ASSERT_TRUE(writeFileAtomic(dir.file("link.txt"), [](std::ostream& os) { return bool(os << "new"); }, "", error))
+      << error;
+  EXPECT_TRUE(fs::is_symlink(dir.file("link.txt")));
+  EXPECT_EQ(readBytes(dir.file("target.txt")), "new");
+  fs::create_symlink("missing.pcd", dir.file("dangling.pcd"));
+  ASSERT_TRUE(saveCloudAtomic(dir.file("dangling.pcd"), c2, false, "", error)) << error;
+  EXPECT_TRUE(fs::is_symlink(dir.file("dangling.pcd")));
+  EXPECT_TRUE(fs::is_regular_file(dir.file("missing.pcd")));
+  // A FIFO is written through, not replaced by a regular file; without a reader it is an error
+  // at once, not a wait.
+  ASSERT_EQ(::mkfifo(dir.file("fifo").c_str(), 0600), 0);
+  EXPECT_FALSE(writeFileAtomic(dir.file("fifo"), [](std::ostream& os) { return bool(os << "x"); }, "", error));
+  EXPECT_NE(error.find("no process reads"), std::string::npos) << error;
+  std::string received;
+  std::thread reader([&] {
+    std::ifstream in(dir.file("fifo"), std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    received = ss.str();
+  });
+  bool written = false;
+  for (int attempt = 0; attempt < 200 && !written; ++attempt) { // until the reader has opened it
+    written = writeFileAtomic(dir.file("fifo"), [](std::ostream& os) { return bool(os << "through the fifo"); }, "",
+                              error);
+    if (!written)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  reader.join();
+  EXPECT_TRUE(written) << error;
+  EXPECT_EQ(received, "through the fifo");
+  EXPECT_TRUE(fs::is_fifo(dir.file("fifo")));
+  // No temporary file is left beside the outputs.
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"dangling.pcd", "fifo", "link.txt", "missing.pcd", "target.txt"}));
+}
+
 TEST(ToolCommonSave, AtomicSaveAndRoundTrip)
 {
   TempDir dir;

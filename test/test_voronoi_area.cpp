@@ -861,6 +861,47 @@ TEST_F(VoronoiAreaTool, InputNormalsAreKeptAndUsed)
   EXPECT_FLOAT_EQ(back[10].curvature, 0.5f);
 }
 
+TEST_F(VoronoiAreaTool, UnusableInputNormalsAreReplacedByTheEstimatedOnes)
+{
+  // Half of the input normals zero or NaN: those are re-estimated (VoronoiAreaEstimation), and the
+  // output must carry the normals that were used, not the zeros; the message says how many. The
+  // file's VIEWPOINT is kept, and estimated normals face it.
+  pcl::PointCloud<pcl::PointNormal> c;
+  const auto sphere = fibonacciSphere(2000);
+  for (std::size_t i = 0; i < sphere->size(); ++i) {
+    const auto& p = (*sphere)[i];
+    pcl::PointNormal q;
+    q.x = p.x;
+    q.y = p.y;
+    q.z = p.z;
+    const float v = i % 2 == 0 ? 0.0f : std::numeric_limits<float>::quiet_NaN();
+    q.normal_x = i % 4 < 2 ? v : p.x;
+    q.normal_y = i % 4 < 2 ? v : p.y;
+    q.normal_z = i % 4 < 2 ? v : p.z;
+    c.push_back(q);
+  }
+  c.sensor_origin_ = Eigen::Vector4f(0.0f, 0.0f, 50.0f, 0.0f); // far above the north pole
+  ASSERT_EQ(pcl::io::savePCDFileBinary(path("in.pcd"), c), 0);
+  const ToolRun r = runTool(path("in.pcd") + " " + path("out.pcd"));
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("from input, 1000 re-estimated"), std::string::npos) << r.output;
+  pcl::PointCloud<pcl::PointNormal> back;
+  ASSERT_EQ(pcl::io::loadPCDFile(path("out.pcd"), back), 0);
+  ASSERT_EQ(back.size(), c.size());
+  EXPECT_TRUE(back.sensor_origin_.isApprox(c.sensor_origin_));
+  for (std::size_t i = 0; i < back.size(); ++i) {
+    const Eigen::Vector3f p = back[i].getVector3fMap(), n = back[i].getNormalVector3fMap();
+    ASSERT_TRUE(n.allFinite()) << i;
+    ASSERT_NEAR(n.norm(), 1.0f, 1e-4f) << i;
+    if (i % 4 >= 2) {
+      EXPECT_EQ(n, c[i].getNormalVector3fMap()) << i; // usable input normals: kept as given
+      continue;
+    }
+    EXPECT_GT(std::abs(n.dot(p)), 0.999f) << i; // radial on the unit sphere
+    EXPECT_GT(n.dot(c.sensor_origin_.head<3>() - p), 0.0f) << i; // facing the viewpoint
+  }
+}
+
 TEST_F(VoronoiAreaTool, FailuresAreOneLineAndNonZero)
 {
   const ToolRun missing = runTool(path("nope.pcd") + " " + path("out.pcd"));

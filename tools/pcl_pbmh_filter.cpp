@@ -161,8 +161,9 @@ main(int argc, char** argv)
   StageTimer timer(common.quiet);
   timer.start("load");
   pcl::PCLPointCloud2 cloud2;
+  SensorPose pose; // the input's VIEWPOINT, written again with the output
   Eigen::Matrix3Xd points;
-  if (!loadCloudPoints(in_path, cloud2, points, error))
+  if (!loadCloudPoints(in_path, cloud2, points, error, &pose))
     return fail(error);
   int xyz_field[3];
   const char* names[3] = {"x", "y", "z"};
@@ -233,7 +234,7 @@ main(int argc, char** argv)
   timer.start("save");
   for (int a = 0; a < 3; ++a)
     setCoordinate(cloud2, xyz_field[a], basis.point_indices, filtered.col(a));
-  if (!saveCloudAtomic(out_path, cloud2, common.ascii, inputs, error))
+  if (!saveCloudAtomic(out_path, cloud2, common.ascii, inputs, error, pose))
     return fail(error);
   timer.stop();
 

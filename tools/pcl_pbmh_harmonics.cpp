@@ -194,8 +194,9 @@ main(int argc, char** argv)
   StageTimer timer(common.quiet);
   timer.start("load");
   pcl::PCLPointCloud2 cloud2;
+  SensorPose pose; // the input's VIEWPOINT, written again with the output
   Eigen::Matrix3Xd points;
-  if (!loadCloudPoints(in_path, cloud2, points, error))
+  if (!loadCloudPoints(in_path, cloud2, points, error, &pose))
     return fail(error);
   const std::size_t finite_count = finiteRows(points).size();
 
@@ -227,8 +228,12 @@ main(int argc, char** argv)
                std::max(0.0, total - stats.factorization_seconds - stats.iteration_seconds));
     if (!basis_path.empty()) {
       timer.start("save basis");
-      if (!saveHarmonicBasis(basis_path, basis, error))
-        return fail(error);
+      // Through the tools' atomic writer: the same output rules as every other file (not an
+      // input, links followed, a device or FIFO written through).
+      std::string basis_error;
+      const auto write = [&basis, &basis_error](std::ostream& os) { return writeHarmonicBasis(os, basis, basis_error); };
+      if (!writeFileAtomic(basis_path, write, inputs, error))
+        return fail(basis_error.empty() ? error : basis_path + ": " + basis_error);
       timer.stop();
     }
   }
@@ -258,7 +263,7 @@ main(int argc, char** argv)
     return fail(error);
   if (finite_count < N)
     cloud2.is_dense = false;
-  if (!saveCloudAtomic(out_path, cloud2, common.ascii, inputs, error))
+  if (!saveCloudAtomic(out_path, cloud2, common.ascii, inputs, error, pose))
     return fail(error);
   if (!eigenvalues_path.empty() &&
       !writeFileAtomic(eigenvalues_path, [&basis](std::ostream& os) { return writeEigenvalues(os, basis); },

@@ -174,7 +174,8 @@ main(int argc, char** argv)
   StageTimer timer(common.quiet);
   timer.start("load");
   pcl::PCLPointCloud2 cloud2;
-  if (!loadCloud(in_path, cloud2, error))
+  SensorPose pose; // the input's VIEWPOINT, written again with the output
+  if (!loadCloud(in_path, cloud2, error, &pose))
     return fail(error);
   std::vector<double> field;
   if (!apply_field.empty()) {
@@ -237,7 +238,7 @@ main(int argc, char** argv)
       return fail(error);
     if (static_cast<std::uint64_t>(N) < pointCount(cloud2))
       cloud2.is_dense = false;
-    if (!saveCloudAtomic(apply_out, cloud2, common.ascii, in_path, error))
+    if (!saveCloudAtomic(apply_out, cloud2, common.ascii, in_path, error, pose))
       return fail(error);
   }
   timer.stop();

@@ -146,8 +146,9 @@ main(int argc, char** argv)
   StageTimer timer(common.quiet);
   timer.start("load");
   pcl::PCLPointCloud2 cloud2;
+  SensorPose pose; // the input's VIEWPOINT, written again with the output
   Eigen::Matrix3Xd points;
-  if (!loadCloudPoints(in_path, cloud2, points, error))
+  if (!loadCloudPoints(in_path, cloud2, points, error, &pose))
     return fail(error);
   timer.stop();
 
@@ -187,7 +188,7 @@ main(int argc, char** argv)
 
   timer.start("save");
   const pcl::PCLPointCloud2 selected = selectRows(cloud2, salient);
-  if (!saveCloudAtomic(out_path, selected, common.ascii, inputs, error))
+  if (!saveCloudAtomic(out_path, selected, common.ascii, inputs, error, pose))
     return fail(error);
   if (!indices_path.empty() && !writeFileAtomic(
                                    indices_path,

@@ -128,7 +128,8 @@ main(int argc, char** argv)
   StageTimer timer(common.quiet);
   timer.start("load");
   pcl::PCLPointCloud2 cloud2;
-  if (!loadCloud(in_path, cloud2, error))
+  SensorPose pose; // the input's VIEWPOINT, written again with the output
+  if (!loadCloud(in_path, cloud2, error, &pose))
     return fail(error);
   pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
   if (!toPointXYZ(cloud2, *xyz, error))
@@ -156,6 +157,9 @@ main(int argc, char** argv)
   est.setDuplicateTolerance(o.duplicate_tol);
   est.setSlimThreshold(o.slim);
   est.setNumberOfThreads(static_cast<unsigned>(o.threads));
+  // Estimated normals face the sensor of the file's VIEWPOINT (the origin when it has none), as
+  // PCL's NormalEstimation does with useSensorOriginAsViewPoint().
+  est.setViewPoint(pose.origin.x(), pose.origin.y(), pose.origin.z());
   pcl::PointCloud<PointVoronoiArea> areas;
   {
     StageProgress display(common.quiet); // kNN, normals and cells, from inside the loops
@@ -184,6 +188,27 @@ main(int argc, char** argv)
                       pcl::PCLPointField::FLOAT32, error))
       return fail(error);
   }
+  // Input normals that were zero or non-finite were re-estimated (VoronoiAreaEstimation): their
+  // fields get the normals that were used, so the output's normals are those of its areas.
+  const std::size_t recomputed = use_input_normals ? est.getRecomputedNormalCount() : 0;
+  if (recomputed > 0) {
+    const auto& used = *est.getNormals();
+    const char* names[3] = {"normal_x", "normal_y", "normal_z"};
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto& in = (*normals)[i];
+      const double len = Eigen::Vector3d(in.normal_x, in.normal_y, in.normal_z).norm();
+      if (std::isfinite(len) && len > 0.0)
+        continue; // used as given
+      const float value[3] = {used[i].normal_x, used[i].normal_y, used[i].normal_z};
+      for (int k = 0; k < 3; ++k) {
+        const pcl::PCLPointField& field = cloud2.fields[fieldIndex(cloud2, names[k])];
+        std::uint8_t* p = &cloud2.data[i * cloud2.point_step + field.offset];
+        if (!tools::detail::storeAs(field.datatype, value[k], p))
+          return fail(in_path + ": cannot store the re-estimated normals in its " + tools::detail::datatypeName(field.datatype) +
+                      " field " + names[k]);
+      }
+    }
+  }
   Eigen::MatrixXd av(n, 2), iv(n, 2); // doubles hold the int32 codes and counts exactly
   for (std::size_t i = 0; i < n; ++i) {
     av(i, 0) = areas[i].area;
@@ -195,14 +220,19 @@ main(int argc, char** argv)
       !appendFields(cloud2, {"status", "multiplicity"}, iv, pcl::PCLPointField::INT32, error))
     return fail(error);
   cloud2.is_dense = cloud2.is_dense && areas.is_dense;
-  if (!saveCloudAtomic(out_path, cloud2, common.ascii, in_path, error))
+  if (!saveCloudAtomic(out_path, cloud2, common.ascii, in_path, error, pose))
     return fail(error);
   timer.stop();
 
   if (!common.quiet) {
     const auto& c = est.getStatusCounts();
+    const std::string normals_from =
+        !use_input_normals ? "estimated"
+        : recomputed == 0  ? "from input"
+                           : "from input, " + std::to_string(recomputed) +
+                                " re-estimated (zero or non-finite in the input)";
     pcl::console::print_info("points %zu  policy %s  normals %s\n", n, invalidCellPolicyName(policy),
-                             use_input_normals ? "from input" : "estimated");
+                             normals_from.c_str());
     for (int s = 0; s < kCellStatusCount; ++s) {
       pcl::console::print_info("  %-12s ", cellStatusName(static_cast<CellStatus>(s)));
       pcl::console::print_value("%zu\n", c[s]);

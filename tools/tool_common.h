@@ -8,7 +8,9 @@
  *  - inputs are validated before PCL reads them (a truncated or garbage PCD never crashes a tool);
  *  - outputs are written to a temporary file in the destination directory and renamed over the
  *    destination only on success, so a failed run never leaves a partial file nor touches an
- *    existing output; an output that is the same file as an input is refused;
+ *    existing output; an output that is the same file as an input is refused; a symbolic link
+ *    is followed (the link stays), and a device or FIFO (/dev/null, /dev/stdout) is written
+ *    through, never replaced (see OutputTarget);
  *  - the input's fields are kept, in their order, and new fields are appended after them.
  */
 #pragma once
@@ -27,6 +29,7 @@
 #include <pcl_pbmh/point_laplacian.h>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <array>
@@ -803,7 +806,8 @@ toCloud2(const pcl::PointCloud<PointT>& cloud)
  *  HEIGHT, POINTS, DATA); the data must fit the file: binary n x point_step bytes, ASCII at least
  *  two characters per point, binary_compressed at most 128x smaller than its raw size (LZF, PCL's
  *  compressor, cannot reach 100:1: a back reference of at most 264 bytes costs 3 bytes).
- *  Returns true when the claim fits or the header cannot be read (readHeader then says why).
+ *  Returns true when the claim fits or the header cannot be read (readHeader then says why);
+ *  false for a DATA line that names no PCD data format.
  */
 inline bool
 headerFitsFile(const std::string& path, std::uintmax_t file_size, std::string& error)
@@ -847,8 +851,12 @@ headerFitsFile(const std::string& path, std::uintmax_t file_size, std::string& e
     needed = n * static_cast<long double>(point_step);
   else if (data == "binary_compressed")
     needed = n * static_cast<long double>(point_step) / 128.0L;
-  else
-    return true;
+  else {
+    // PCL's reader takes any other word for ascii.
+    error = path + ": not a valid PCD file (DATA '" + oneLine(data.substr(0, 32)) +
+            "' is not ascii, binary or binary_compressed)";
+    return false;
+  }
   if (needed > static_cast<long double>(file_size)) {
     error = path + ": corrupt or truncated PCD file (header says " + std::to_string(static_cast<unsigned long long>(n)) +
             " points, more than its " + std::to_string(file_size) + " bytes can hold)";
@@ -856,6 +864,49 @@ headerFitsFile(const std::string& path, std::uintmax_t file_size, std::string& e
   }
   return true;
 }
+
+/** \brief The sensor pose of a PCD file (its VIEWPOINT line), which PCLPointCloud2 does not hold:
+ *  the tools read it with the cloud and write it with their output, so a scan keeps its sensor
+ *  position. */
+struct SensorPose
+{
+  Eigen::Vector4f origin = Eigen::Vector4f::Zero();
+  Eigen::Quaternionf orientation = Eigen::Quaternionf::Identity();
+};
+
+namespace detail {
+
+/** \brief Whether one value of an ASCII PCD data line is a number of PCL datatype `datatype`: the
+ *  whole token must parse (strtod / strtoll / strtoull), a float may be nan or inf (PCL writes
+ *  NaN as "nan"), an integer must be inside its type's range. */
+inline bool
+asciiValueFits(const std::string& token, std::uint8_t datatype)
+{
+  const char* begin = token.c_str();
+  char* end = nullptr;
+  errno = 0;
+  if (datatype == pcl::PCLPointField::FLOAT32 || datatype == pcl::PCLPointField::FLOAT64) {
+    (void)std::strtod(begin, &end);
+    return end == begin + token.size() && !token.empty(); // overflow to inf is PCL's reading too
+  }
+  const bool is_signed = datatype == pcl::PCLPointField::INT8 || datatype == pcl::PCLPointField::INT16 ||
+                         datatype == pcl::PCLPointField::INT32;
+  const std::size_t bytes = datatypeSize(datatype);
+  if (bytes == 0 || token.empty())
+    return false;
+  if (is_signed) {
+    const long long v = std::strtoll(begin, &end, 10);
+    const long long hi = (1LL << (8 * bytes - 1)) - 1;
+    return end == begin + token.size() && errno != ERANGE && v >= -hi - 1 && v <= hi;
+  }
+  if (token[0] == '-')
+    return token == "-0";
+  const unsigned long long v = std::strtoull(begin, &end, 10);
+  const unsigned long long hi = bytes >= 8 ? ~0ULL : (1ULL << (8 * bytes)) - 1;
+  return end == begin + token.size() && errno != ERANGE && v <= hi;
+}
+
+} // namespace detail
 
 /** \brief Load a PCD file into a PCLPointCloud2, validating it first.
  *
@@ -869,9 +920,10 @@ headerFitsFile(const std::string& path, std::uintmax_t file_size, std::string& e
  * \param[in] path file name
  * \param[out] out the cloud (unchanged on failure)
  * \param[out] error reason on failure, starting with the path
+ * \param[out] pose optional: the file's VIEWPOINT (unchanged on failure)
  */
 inline bool
-loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error)
+loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error, SensorPose* pose = nullptr)
 {
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -956,30 +1008,48 @@ loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error)
       return false;
     }
     // PCL's ASCII reader accepts a last line with missing values (a file cut mid-line) and fills
-    // the rest with zeros: count the values of every data line here.
-    std::size_t values_per_point = 0;
+    // the rest with zeros, reads a value that is not a number ("abc", "1.5.6") as 0 or its valid
+    // prefix, wraps an integer outside its type, and ignores lines beyond POINTS: every data line
+    // is checked here, its count of values and each value against its field's type.
+    std::vector<std::uint8_t> token_type;
     for (const auto& f : header.fields)
-      values_per_point += std::max<std::uint32_t>(f.count, 1);
+      for (std::uint32_t c = 0; c < std::max<std::uint32_t>(f.count, 1); ++c)
+        token_type.push_back(f.datatype);
+    const std::size_t values_per_point = token_type.size();
     std::ifstream in(path, std::ios::binary);
     in.seekg(static_cast<std::streamoff>(data_idx));
-    std::string line;
+    std::string line, bad;
     std::uint64_t lines = 0;
-    while (lines < n && std::getline(in, line)) {
-      std::size_t tokens = 0;
-      bool in_token = false;
-      for (char c : line) {
-        const bool sep = c == ' ' || c == '\t' || c == '\r';
-        if (!sep && !in_token)
-          ++tokens;
-        in_token = !sep;
+    std::vector<std::pair<std::size_t, std::size_t>> tokens; // (begin, length) in line
+    while (std::getline(in, line)) {
+      tokens.clear();
+      for (std::size_t c = 0; c < line.size();) {
+        while (c < line.size() && (line[c] == ' ' || line[c] == '\t' || line[c] == '\r'))
+          ++c;
+        const std::size_t begin = c;
+        while (c < line.size() && line[c] != ' ' && line[c] != '\t' && line[c] != '\r')
+          ++c;
+        if (c > begin)
+          tokens.emplace_back(begin, c - begin);
       }
-      if (tokens == 0)
+      if (tokens.empty())
         continue; // PCL skips blank lines
-      if (tokens != values_per_point) {
-        error = path + ": corrupt or truncated PCD file (data line " + std::to_string(lines + 1) + " has " +
-                std::to_string(tokens) + " values, expected " + std::to_string(values_per_point) + ")";
+      if (lines == n) {
+        error = path + ": corrupt PCD file (more data lines than the header's " + std::to_string(n) + " points)";
         return false;
       }
+      if (tokens.size() != values_per_point) {
+        error = path + ": corrupt or truncated PCD file (data line " + std::to_string(lines + 1) + " has " +
+                std::to_string(tokens.size()) + " values, expected " + std::to_string(values_per_point) + ")";
+        return false;
+      }
+      for (std::size_t t = 0; t < tokens.size(); ++t)
+        if (!detail::asciiValueFits(line.substr(tokens[t].first, tokens[t].second), token_type[t])) {
+          error = path + ": corrupt PCD file (data line " + std::to_string(lines + 1) + ", value " +
+                  std::to_string(t + 1) + " '" + oneLine(line.substr(tokens[t].first, std::min<std::size_t>(tokens[t].second, 32))) +
+                  "' is not a " + detail::datatypeName(token_type[t]) + " number)";
+          return false;
+        }
       ++lines;
     }
     if (lines < n) {
@@ -1051,6 +1121,10 @@ loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error)
     return false;
   }
   out = std::move(cloud);
+  if (pose) {
+    pose->origin = origin;
+    pose->orientation = orientation;
+  }
   return true;
 }
 
@@ -1080,10 +1154,68 @@ sameFile(const std::string& a, const std::string& b)
   return ca == cb;
 }
 
+/** \brief Where an output path really writes.
+ *
+ * A symbolic link is followed: the link stays and the file it names is replaced (atomically,
+ * like any output). A path that names an existing non-regular file (a character device such as
+ * /dev/null, a FIFO, /dev/stdout on a pipe) is written through instead: renaming a file over it
+ * would replace the device node or FIFO itself. */
+struct OutputTarget
+{
+  std::string path;           ///< the file that gets replaced (the link's target for a symlink)
+  bool write_through = false; ///< an existing device or FIFO: opened and written, never replaced
+};
+
+/** \brief Resolve `out` into an OutputTarget (see there). False, with a one-line reason, for an
+ *  empty path, a directory, or a link that cannot be resolved. */
+inline bool
+resolveOutputTarget(const std::string& out, OutputTarget& target, std::string& error)
+{
+  namespace fs = std::filesystem;
+  if (out.empty()) {
+    error = "empty output path";
+    return false;
+  }
+  std::error_code ec;
+  const fs::file_status st = fs::status(out, ec); // follows links
+  if (fs::is_directory(st)) {
+    error = out + ": output is an existing directory";
+    return false;
+  }
+  target = OutputTarget();
+  if (fs::exists(st) && !fs::is_regular_file(st)) {
+    target.path = out;
+    target.write_through = true;
+    return true;
+  }
+  target.path = out;
+  if (fs::is_symlink(fs::symlink_status(out, ec))) {
+    // An existing target: its canonical path. A dangling link: the path it names (as a shell's
+    // `>` would create it), relative to the link's directory.
+    fs::path resolved;
+    if (fs::exists(st))
+      resolved = fs::canonical(out, ec);
+    else {
+      fs::path named = fs::read_symlink(out, ec);
+      if (!ec && named.is_relative())
+        named = fs::path(out).parent_path() / named;
+      if (!ec)
+        resolved = fs::weakly_canonical(named, ec);
+    }
+    if (ec) {
+      error = out + ": cannot resolve the symbolic link (" + ec.message() + ")";
+      return false;
+    }
+    target.path = resolved.string();
+  }
+  return true;
+}
+
 /** \brief Whether `out` can be written: not one of `inputs` (same inode or canonical path), not
- *  a directory, its directory exists, is a directory and is writable. The tools call it for every
- *  output before any work, so that a long computation is not wasted on an output that cannot be
- *  written; saveCloudAtomic() and writeFileAtomic() call it again when they write.
+ *  a directory, its directory exists, is a directory and is writable (for a device or FIFO: it is
+ *  writable itself; see OutputTarget). The tools call it for every output before any work, so that
+ *  a long computation is not wasted on an output that cannot be written; saveCloudAtomic() and
+ *  writeFileAtomic() call it again when they write.
  * \param[out] error one-line reason, starting with the output path */
 inline bool
 checkOutputPath(const std::string& out, const std::vector<std::string>& inputs, std::string& error)
@@ -1098,12 +1230,18 @@ checkOutputPath(const std::string& out, const std::vector<std::string>& inputs, 
       error = out + ": output is the same file as input " + in + "; refusing to overwrite the input";
       return false;
     }
-  std::error_code ec;
-  if (fs::is_directory(out, ec)) {
-    error = out + ": output is an existing directory";
+  OutputTarget target;
+  if (!resolveOutputTarget(out, target, error))
     return false;
+  if (target.write_through) {
+    if (::access(out.c_str(), W_OK) != 0) {
+      error = out + ": cannot write to it (" + errnoText(errno) + ")";
+      return false;
+    }
+    return true;
   }
-  fs::path dir = fs::path(out).parent_path();
+  std::error_code ec;
+  fs::path dir = fs::path(target.path).parent_path();
   if (dir.empty())
     dir = ".";
   if (!fs::exists(dir, ec)) {
@@ -1123,7 +1261,9 @@ checkOutputPath(const std::string& out, const std::vector<std::string>& inputs, 
 
 namespace detail {
 
-/** \brief Validate an output path and create a temporary file beside it. */
+/** \brief Validate an output path and create a temporary file for it: beside the file it
+ *  replaces (same file system, so the final rename is atomic), or in the system's temporary
+ *  directory for a device or FIFO (whose own directory, e.g. /dev, is no place for it). */
 inline bool
 makeTemporaryBeside(const std::string& path,
                     const std::vector<std::string>& inputs,
@@ -1133,12 +1273,15 @@ makeTemporaryBeside(const std::string& path,
   namespace fs = std::filesystem;
   if (!checkOutputPath(path, inputs, error))
     return false;
-  fs::path dir = fs::path(path).parent_path();
-  if (dir.empty())
-    dir = ".";
-  // Same directory as the destination, so rename() is atomic (same file system). Hidden name so
-  // that a crashed run's leftover does not look like an output.
-  std::string tmpl = (dir / ("." + fs::path(path).filename().string() + ".tmpXXXXXX")).string();
+  OutputTarget target;
+  if (!resolveOutputTarget(path, target, error))
+    return false;
+  std::error_code ec;
+  fs::path dir = target.write_through ? fs::temp_directory_path(ec) : fs::path(target.path).parent_path();
+  if (ec || dir.empty())
+    dir = target.write_through ? fs::path("/tmp") : fs::path(".");
+  // Hidden name, so that a crashed run's leftover does not look like an output.
+  std::string tmpl = (dir / ("." + fs::path(target.path).filename().string() + ".tmpXXXXXX")).string();
   std::vector<char> buf(tmpl.begin(), tmpl.end());
   buf.push_back('\0');
   const int fd = ::mkstemp(buf.data());
@@ -1155,17 +1298,69 @@ makeTemporaryBeside(const std::string& path,
   return true;
 }
 
-/** \brief Rename the finished temporary over the destination, or remove it. */
+/** \brief Copy the finished temporary into a device or FIFO (see OutputTarget). A FIFO without a
+ *  reader is an error, not a wait: it is opened non-blocking first. */
+inline bool
+writeThrough(const std::string& tmp_path, const std::string& path, std::string& error)
+{
+  std::ifstream in(tmp_path, std::ios::binary);
+  const int fd = ::open(path.c_str(), O_WRONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) {
+    const int err = errno;
+    error = path + (err == ENXIO ? ": no process reads this FIFO" : ": cannot open for writing (" + errnoText(err) + ")");
+    return false;
+  }
+  const int flags = ::fcntl(fd, F_GETFL);
+  if (flags >= 0)
+    (void)::fcntl(fd, F_SETFL, flags & ~O_NONBLOCK);
+  std::vector<char> chunk(1 << 16);
+  bool ok = static_cast<bool>(in);
+  while (ok && in) {
+    in.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+    const char* p = chunk.data();
+    std::size_t left = static_cast<std::size_t>(in.gcount());
+    while (ok && left > 0) {
+      const ssize_t written = ::write(fd, p, left);
+      if (written < 0 && errno == EINTR)
+        continue;
+      if (written <= 0) {
+        error = path + ": write failed (" + errnoText(errno) + ")";
+        ok = false;
+        break;
+      }
+      p += written;
+      left -= static_cast<std::size_t>(written);
+    }
+  }
+  if (::close(fd) != 0 && ok) {
+    error = path + ": write failed on close (" + errnoText(errno) + ")";
+    ok = false;
+  }
+  return ok;
+}
+
+/** \brief Rename the finished temporary over the destination (or, for a device or FIFO, write it
+ *  there), then remove the temporary. */
 inline bool
 commitTemporary(const std::string& tmp_path, const std::string& path, std::string& error)
 {
+  OutputTarget target;
+  if (!resolveOutputTarget(path, target, error)) {
+    std::remove(tmp_path.c_str());
+    return false;
+  }
+  if (target.write_through) {
+    const bool ok = writeThrough(tmp_path, path, error);
+    std::remove(tmp_path.c_str());
+    return ok;
+  }
   // Flush the data to disk before the rename, so a crash cannot leave an empty destination.
   const int fd = ::open(tmp_path.c_str(), O_RDONLY);
   if (fd >= 0) {
     (void)::fsync(fd);
     ::close(fd);
   }
-  if (std::rename(tmp_path.c_str(), path.c_str()) != 0) {
+  if (std::rename(tmp_path.c_str(), target.path.c_str()) != 0) {
     const int err = errno;
     std::remove(tmp_path.c_str());
     error = path + ": cannot replace the output file (" + errnoText(err) + ")";
@@ -1187,13 +1382,15 @@ commitTemporary(const std::string& tmp_path, const std::string& path, std::strin
  *            cloud has double fields); false: binary compressed (the default of every tool)
  * \param[in] inputs input files of the tool; an output that is the same file is refused
  * \param[out] error one-line reason on failure
+ * \param[in] pose the VIEWPOINT written (the input's, from loadCloud(); default: origin, identity)
  */
 inline bool
 saveCloudAtomic(const std::string& path,
                 const pcl::PCLPointCloud2& cloud,
                 bool ascii,
                 const std::vector<std::string>& inputs,
-                std::string& error)
+                std::string& error,
+                const SensorPose& pose = SensorPose())
 {
   if (!checkLayout(cloud, error)) {
     error = path + ": not written, " + error;
@@ -1211,11 +1408,10 @@ saveCloudAtomic(const std::string& path,
         bool has_double = false;
         for (const auto& f : cloud.fields)
           has_double = has_double || f.datatype == pcl::PCLPointField::FLOAT64;
-        rc = writer.writeASCII(tmp, cloud, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity(),
-                               has_double ? 17 : 9);
+        rc = writer.writeASCII(tmp, cloud, pose.origin, pose.orientation, has_double ? 17 : 9);
       }
       else
-        rc = writer.writeBinaryCompressed(tmp, cloud, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity());
+        rc = writer.writeBinaryCompressed(tmp, cloud, pose.origin, pose.orientation);
     }
     catch (const std::exception& e) {
       error = path + ": write failed (" + oneLine(e.what()) + ")";
@@ -1240,12 +1436,13 @@ saveCloudAtomic(const std::string& path,
                 const pcl::PCLPointCloud2& cloud,
                 bool ascii,
                 const std::string& input_path,
-                std::string& error)
+                std::string& error,
+                const SensorPose& pose = SensorPose())
 {
   std::vector<std::string> inputs;
   if (!input_path.empty())
     inputs.push_back(input_path);
-  return saveCloudAtomic(path, cloud, ascii, inputs, error);
+  return saveCloudAtomic(path, cloud, ascii, inputs, error, pose);
 }
 
 /** \brief Write any file (text, matrix, ...) atomically, like saveCloudAtomic().
@@ -1586,9 +1783,10 @@ finiteRows(const Eigen::Matrix3Xd& points)
 /** \brief Load a tool's input (loadCloud) with its x, y, z as a 3 x N matrix (toMatrix3Xd),
  *  refusing a cloud without any finite point. Messages start with the path. */
 inline bool
-loadCloudPoints(const std::string& path, pcl::PCLPointCloud2& cloud, Eigen::Matrix3Xd& points, std::string& error)
+loadCloudPoints(const std::string& path, pcl::PCLPointCloud2& cloud, Eigen::Matrix3Xd& points, std::string& error,
+                SensorPose* pose = nullptr)
 {
-  if (!loadCloud(path, cloud, error))
+  if (!loadCloud(path, cloud, error, pose))
     return false;
   if (!toMatrix3Xd(cloud, points, error)) {
     error = path + ": " + error;

@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -83,8 +84,15 @@ struct HarmonicBasis
 double
 correctHeatKernelEigenvalue(double mu, double t);
 
-/** \brief Write a basis to a versioned little-endian binary file ("PBMHBAS1"), atomically
- *  (temporary file + rename). Returns false and sets `error` on failure. */
+/** \brief Write a basis in the versioned little-endian binary format ("PBMHBAS1") to a stream
+ *  (opened in binary mode). Returns false and sets `error` for inconsistent sizes or a stream
+ *  failure. */
+bool
+writeHarmonicBasis(std::ostream& out, const HarmonicBasis& basis, std::string& error);
+
+/** \brief Write a basis to a file (see writeHarmonicBasis()), atomically: a temporary file
+ *  renamed over `path`. An existing device or FIFO (/dev/null, a pipe) is written to instead,
+ *  never replaced. Returns false and sets `error` on failure. */
 bool
 saveHarmonicBasis(const std::string& path, const HarmonicBasis& basis, std::string& error);
 
