@@ -192,6 +192,9 @@ public:
     // A CHOLMOD built without METIS gets its default.
     solver_.cholmod().nmethods = 1;
     solver_.cholmod().method[0].ordering = CHOLMOD_METIS;
+    // CHOLMOD prints its warnings and errors to stdout/stderr itself ("CHOLMOD warning: matrix not
+    // positive definite"), past any -quiet; its status is checked below and becomes our message.
+    solver_.cholmod().print = 0;
     runWithHeartbeat([this, &K] { solver_.analyzePattern(K); }, progress, "eigen ordering");
     if (solver_.cholmod().status == CHOLMOD_NOT_INSTALLED) {
       solver_.cholmod().nmethods = 0;
@@ -222,8 +225,9 @@ public:
       return false;
     }
     if (solver_.info() != Eigen::Success) {
-      error = "CHOLMOD factorisation of S - sigma M failed (matrix not positive definite: "
-              "non-finite or negative weights in the operator?)";
+      error = "CHOLMOD factorisation of S - sigma M failed (not positive definite: the operator is not positive "
+              "semidefinite, e.g. an indefinite comparison operator such as belkin_sym, or has non-finite or "
+              "negative weights)";
       return false;
     }
     return true;
@@ -275,6 +279,7 @@ public:
         const Eigen::Index width = part + 1 == parts ? columns - first : columns / parts;
         cholmod_common common; // CHOLMOD's status fields are written by each call: one per thread
         cholmod_l_start(&common);
+        common.print = 0; // reported through `solved`, not printed (see factorize())
         Eigen::VectorXd workspace(width * static_cast<Eigen::Index>(std::max<std::size_t>(1, L->maxesize)));
         cholmod_dense e = denseView(workspace.data(), workspace.size(), 1);
         cholmod_dense solution = denseView(x.col(first).data(), N, width);
@@ -378,7 +383,8 @@ public:
       return false;
     }
     if ((solver_.vectorD().array() <= 0.0).any()) {
-      error = "S - sigma M is not positive definite (non-finite or negative weights in the operator?)";
+      error = "S - sigma M is not positive definite (the operator is not positive semidefinite, e.g. an indefinite "
+              "comparison operator such as belkin_sym, or has non-finite or negative weights)";
       return false;
     }
     if (ordered) // the simplicial factor's size is known only after the numeric factorisation

@@ -553,6 +553,28 @@ TEST_F(HarmonicsTools, HarmonicsFailurePaths)
                                                  "noxyz.pcd", "other.pcd", "s.pcd", "truncated.pcd"}));
 }
 
+TEST_F(HarmonicsTools, OptionsBeyondTheComputedBasisFailBeforeAnyWork)
+{
+  // A computed basis has exactly -n functions: asking for more fails at once (no stage ran, so no
+  // "load:" timing line), with a message that names -n, instead of after the eigen solve.
+  writeShape("s.pcd", pcl_pbmh::makeSphere(300, pcl_pbmh::Sampling::kFibonacci), true);
+  const std::string o = " " + q("o.pcd");
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"pcl_pbmh_harmonics", q("s.pcd") + o + " -n 10 -fields 20"},
+      {"pcl_pbmh_filter", q("s.pcd") + o + " -n 10 -keep 50"},
+      {"pcl_pbmh_filter", q("s.pcd") + o + " -n 10 -filter enhance -band 20,30"},
+      {"pcl_pbmh_salient", q("s.pcd") + o + " -n 2"},
+      {"pcl_pbmh_salient", q("s.pcd") + o + " -n 10 -first 9"},
+  };
+  for (const auto& [tool, args] : bad) {
+    SCOPED_TRACE(tool + " " + args);
+    expectOneLineError(run(tool, args));
+    EXPECT_NE(err_.find("-n"), std::string::npos) << err_;
+    EXPECT_EQ(err_.find("load:"), std::string::npos) << err_;
+  }
+  EXPECT_FALSE(fs::exists(file("o.pcd")));
+}
+
 TEST_F(HarmonicsTools, UnwritableDirectory)
 {
   if (::geteuid() == 0)

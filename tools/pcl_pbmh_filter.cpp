@@ -152,6 +152,16 @@ main(int argc, char** argv)
   if (parseString(argc, argv, "-band", band) == ParseResult::kOk && !parseBand(band, first, last, error))
     return fail(error);
 
+  // A computed basis has exactly -n functions: what needs more fails now, not after the solve (a
+  // basis read with -basis is checked once it is read, below).
+  if (bc.path.empty()) {
+    if (filter == "lowpass" && keep > bc.n)
+      return fail("option -keep: " + std::to_string(keep) + " bases asked, -n computes " + std::to_string(bc.n));
+    if (filter == "enhance" && first >= 0 && (first > last || last >= bc.n))
+      return fail("option -band: " + std::to_string(first) + "," + std::to_string(last) +
+                  " must satisfy FIRST <= LAST < " + std::to_string(bc.n) + " (the number of bases, -n)");
+  }
+
   std::vector<std::string> inputs = {in_path};
   if (!bc.path.empty())
     inputs.push_back(bc.path);

@@ -174,6 +174,10 @@ main(int argc, char** argv)
   if (parseDouble(argc, argv, "-memory_limit", memory_gb, 0.0, 1e9, error) == ParseResult::kError)
     return fail(error);
 
+  // A computed basis has exactly n functions: -fields beyond it fails now, not after the solve.
+  if (!load_mode && fields_given && !all_fields && fields > n)
+    return fail("option -fields: " + fields_text + " fields asked, -n computes " + std::to_string(n) + " bases");
+
   // Every output is checked before any work.
   std::vector<std::string> outputs = {out_path};
   for (const std::string* p : {&eigenvalues_path, &basis_path})

@@ -131,6 +131,15 @@ main(int argc, char** argv)
     return fail("option -extremum: '" + extremum + "' is not one of max, both");
   parseString(argc, argv, "-indices", indices_path);
 
+  // A computed basis has exactly -n functions: an index range beyond it fails now, not after the
+  // solve (a basis read with -basis is checked once it is read, below).
+  if (bc.path.empty()) {
+    const std::int64_t last_used = last >= 0 ? last : std::min<std::int64_t>(kDefaultLast, bc.n - 1);
+    if (last_used >= bc.n || last_used <= first)
+      return fail("-first " + std::to_string(first) + " and -last " + std::to_string(last_used) + " need " +
+                  "1 <= FIRST < LAST < " + std::to_string(bc.n) + " (the number of bases, -n)");
+  }
+
   std::vector<std::string> inputs = {in_path};
   if (!bc.path.empty())
     inputs.push_back(bc.path);
