@@ -658,6 +658,21 @@ TEST(VoronoiArea, BadInputIsRejectedWithoutThrowing)
     est.compute(out);
     EXPECT_TRUE(out.empty());
   }
+  for (const double tolerance : {-1e-9, pcl_pbmh::kMaxDuplicateTolerance * 1.0001, 0.5,
+                                 std::numeric_limits<double>::quiet_NaN()}) {
+    Estimator est; // a duplicate tolerance that would merge neighbouring samples (or no number)
+    est.setInputCloud(c);
+    est.setDuplicateTolerance(tolerance);
+    est.compute(out);
+    EXPECT_TRUE(out.empty()) << tolerance;
+  }
+  {
+    Estimator est; // the largest tolerance is accepted
+    est.setInputCloud(c);
+    est.setDuplicateTolerance(pcl_pbmh::kMaxDuplicateTolerance);
+    est.compute(out);
+    ASSERT_EQ(out.size(), c->size());
+  }
 }
 
 TEST(VoronoiArea, RadiusSearchMatchesKnn)

@@ -64,7 +64,9 @@ printHelp(const char* prog)
   print_value("%s", d.projection.c_str());
   print_info("]\n  -estimate_normals  ignore normals in the input and estimate them (PCA of the kNN)\n"
              "                     [input normals are used when present]\n");
-  print_info("  -duplicate_tol T   duplicate distance relative to the median k-th neighbour distance  [");
+  print_info("  -duplicate_tol T   duplicate distance relative to the median k-th neighbour distance,\n"
+             "                     0..%g (larger merges neighbouring samples, not duplicates)  [",
+             kMaxDuplicateTolerance);
   print_value("%g", d.duplicate_tol);
   print_info("]\n  -slim S            closed cells with area < S * pi * r_max^2 are slim  [");
   print_value("%g", d.slim);
@@ -105,7 +107,7 @@ main(int argc, char** argv)
       parseInt64(argc, argv, "-max_k", o.max_k, 3, 1000000, error) == ParseResult::kError ||
       parseDouble(argc, argv, "-radius", o.radius, 0.0, 1e300, error) == ParseResult::kError ||
       parseInt64(argc, argv, "-threads", o.threads, 0, 4096, error) == ParseResult::kError ||
-      parseDouble(argc, argv, "-duplicate_tol", o.duplicate_tol, 0.0, 1.0, error) == ParseResult::kError ||
+      parseDouble(argc, argv, "-duplicate_tol", o.duplicate_tol, 0.0, kMaxDuplicateTolerance, error) == ParseResult::kError ||
       parseDouble(argc, argv, "-slim", o.slim, 0.0, 0.999999, error) == ParseResult::kError)
     return fail(error);
   parseString(argc, argv, "-policy", o.policy);

@@ -232,6 +232,16 @@ invalidCellPolicyName(InvalidCellPolicy p)
   return "unknown";
 }
 
+/** \brief Largest duplicate tolerance VoronoiAreaEstimation accepts (relative to the median k-th
+ * neighbour distance, see setDuplicateTolerance()). Merging is meant for near-duplicates, points
+ * much closer than the sampling spacing; at tolerances near the spacing it merges neighbouring
+ * samples, whose cluster cell is smaller than their cells together, and chains them across the
+ * surface. Total area of a uniformly random 4,000-point unit sphere (k = 16) against 4 pi:
+ * -0.2 % at 0.05, -1 % at 0.1, -7 % at 0.2, -39 % at 0.4; a 1,000-point Fibonacci sphere merges
+ * into a few clusters from ~0.45 on. 0.1 keeps the loss at about a percent on the most irregular
+ * sampling and far from the chaining. */
+constexpr double kMaxDuplicateTolerance = 0.1;
+
 /** \brief Area of each point's Voronoi cell in its estimated tangent plane (paper sections 3.3
  * step 2 and 5.6): the mass B_ii of the PB-MHB operator.
  *
@@ -385,8 +395,9 @@ public:
     return policy_;
   }
 
-  /** \brief Duplicate tolerance, relative to the median k-th neighbour distance (default 1e-6,
-   * >= 0; 0 merges only exactly coincident points). */
+  /** \brief Duplicate tolerance, relative to the median k-th neighbour distance (default 1e-6;
+   * 0 merges only exactly coincident points; at most kMaxDuplicateTolerance, else compute()
+   * fails: larger values merge neighbouring samples, not duplicates, see there). */
   void
   setDuplicateTolerance(double relative_tolerance)
   {

@@ -137,8 +137,9 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::initCompute()
     return fail("k must be at least 3 (the point itself and two neighbours).");
   if (max_neighbours_ < 3 || (search_radius_ == 0.0 && max_neighbours_ < k_))
     return fail("max_neighbours must be at least 3 and at least k.");
-  if (!(duplicate_tolerance_ >= 0.0) || !std::isfinite(duplicate_tolerance_))
-    return fail("The duplicate tolerance must be a finite number >= 0.");
+  if (!(duplicate_tolerance_ >= 0.0 && duplicate_tolerance_ <= kMaxDuplicateTolerance))
+    return fail("The duplicate tolerance must be in [0, kMaxDuplicateTolerance = 0.1] (relative to the k-th "
+                "neighbour distance; larger values merge neighbouring samples, not duplicates).");
   if (!(slim_threshold_ >= 0.0 && slim_threshold_ < 1.0))
     return fail("The slim threshold must be in [0, 1).");
   if (normals_ && normals_->size() != input_->size())
