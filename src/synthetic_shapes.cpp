@@ -594,6 +594,13 @@ makeEight(std::size_t n, double density_ratio, std::uint64_t seed)
     Eigen::Matrix3Xd cand(3, static_cast<Eigen::Index>(m));
     std::vector<double> factor(m);
     const double right_factor = 1.0 / std::sqrt(density_ratio);
+    // Candidates are thinned in proportion to the target density (kept with probability
+    // density / max density), so that both handles offer the same number of candidates per
+    // point to select. Without it the dense handle had the same candidates per area as the
+    // sparse one, the greedy selection saturated it less, and a ratio of 3 came out as 2.6
+    // (2 as 1.8). A ratio of 1 draws no thinning numbers: its clouds are unchanged.
+    const bool thin = density_ratio != 1.0;
+    const double keep_right = std::min(1.0, density_ratio), keep_left = std::min(1.0, 1.0 / density_ratio);
     std::size_t tried = 0, in_shell = 0, kept = 0;
     Eigen::Vector3d g;
     while (kept < m) {
@@ -618,6 +625,8 @@ makeEight(std::size_t n, double density_ratio, std::uint64_t seed)
         p -= (f / g2) * g;
       }
       if (!converged || (p - p0).norm() > 3 * kShell)
+        continue;
+      if (thin && rng.uniform() >= (p.x() >= 0.0 ? keep_right : keep_left))
         continue;
       cand.col(static_cast<Eigen::Index>(kept)) = p;
       factor[kept] = p.x() >= 0.0 ? right_factor : 1.0;

@@ -279,7 +279,7 @@ TEST(SyntheticShapes, EightImplicitGradientAndTopology)
 
 TEST(SyntheticShapes, EightOnSurfaceWithDensityRatio)
 {
-  for (double ratio : {1.0, 3.0}) {
+  for (double ratio : {1.0, 3.0, 10.0, 0.1}) {
     const std::size_t n = 3000;
     const ShapeSample s = makeEight(n, ratio, 2);
     expectWellFormed(s, n);
@@ -293,9 +293,11 @@ TEST(SyntheticShapes, EightOnSurfaceWithDensityRatio)
       EXPECT_NEAR(s.uv(0, i), s.cloud[i].x, kTol);
       right += p.x() >= 0;
     }
-    // The two handles have equal areas: points split as ratio : 1 (blue noise: approximately).
+    // The two handles have equal areas: points split as ratio : 1 (blue noise: approximately;
+    // measured within 0.003 of the fraction at 3,000 and 20,000 points, ratios 0.1 to 10. Before
+    // the candidates were thinned by the target density, a ratio of 3 gave 0.72 instead of 0.75).
     const double expected = ratio / (1 + ratio);
-    EXPECT_NEAR(right / double(n), expected, 0.05) << ratio;
+    EXPECT_NEAR(right / double(n), expected, 0.01) << ratio;
   }
   EXPECT_TRUE(bitwiseEqual(makeEight(400, 2.0, 8), makeEight(400, 2.0, 8)));
   EXPECT_FALSE(bitwiseEqual(makeEight(400, 2.0, 8), makeEight(400, 2.0, 9)));
