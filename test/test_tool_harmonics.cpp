@@ -575,6 +575,22 @@ TEST_F(HarmonicsTools, OptionsBeyondTheComputedBasisFailBeforeAnyWork)
   EXPECT_FALSE(fs::exists(file("o.pcd")));
 }
 
+TEST_F(HarmonicsTools, SparseCloudsWarnThatTheKernelWidthMatters)
+{
+  // 300 random points on the unit sphere: lambda_1 = 1.89 raw and 2.39 extrapolated against the
+  // exact 2; the tool says so. 2,000 Fibonacci points: no such warning.
+  writeShape("sparse.pcd", pcl_pbmh::makeSphere(300, pcl_pbmh::Sampling::kRandom, 1), false);
+  writeShape("dense.pcd", pcl_pbmh::makeSphere(2000, pcl_pbmh::Sampling::kFibonacci), false);
+  ASSERT_EQ(run("pcl_pbmh_harmonics", q("sparse.pcd") + " " + q("o.pcd") + " -n 6"), 0) << err_;
+  EXPECT_NE(err_.find("sparse for its curvature"), std::string::npos) << err_;
+  ASSERT_EQ(run("pcl_pbmh_filter", q("sparse.pcd") + " " + q("f.pcd") + " -n 6"), 0) << err_;
+  EXPECT_NE(err_.find("sparse for its curvature"), std::string::npos) << err_;
+  ASSERT_EQ(run("pcl_pbmh_harmonics", q("sparse.pcd") + " " + q("o.pcd") + " -n 6 -quiet"), 0) << err_;
+  EXPECT_TRUE(err_.empty()) << err_;
+  ASSERT_EQ(run("pcl_pbmh_harmonics", q("dense.pcd") + " " + q("o.pcd") + " -n 6"), 0) << err_;
+  EXPECT_EQ(err_.find("sparse for its curvature"), std::string::npos) << err_;
+}
+
 TEST_F(HarmonicsTools, UnwritableDirectory)
 {
   if (::geteuid() == 0)

@@ -15,6 +15,8 @@
 #include <pcl_pbmh/harmonic_basis.h>
 #include <pcl_pbmh/manifold_harmonics.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -96,6 +98,33 @@ checkBasisMatchesCloud(const HarmonicBasis& basis, const std::string& basis_path
  * \param[in] memory_gib refuse a solve estimated above this many GiB (0 = no limit)
  * \param[out] stats the solver's statistics (seconds, shift, ...)
  * \param[out] error one-line reason, "cannot compute the basis: ..." */
+/// Change of the first non-zero eigenvalue from the operator's kernel (raw, t) to the estimate
+/// at t -> 0 (extrapolated, from t and 2t) above which a warning is printed. Measured: on spheres
+/// this change tracks the extrapolated value's own error once it is large (random 300 points:
+/// +26 % change, +20 % error; random 600: +8 % / +7.5 %; Fibonacci 150: +17 % / +15 %), while
+/// resolved clouds stay near 1 % (random 1,000: 0.06 %; Fibonacci 300: 1.3 %; random torus
+/// 2,000: -2.5 %; the demo Eight: -1.4 %).
+constexpr double kKernelWidthWarning = 0.05;
+
+/** \brief Warn (unless quiet) when the eigenvalues depend strongly on the kernel width: the cloud
+ *  is too sparse for its curvature, and no estimate (raw, corrected, extrapolated) is reliable. */
+inline void
+warnIfKernelWidthMatters(const HarmonicBasis& basis, bool quiet)
+{
+  const Eigen::Index first = std::max(1, basis.component_count);
+  if (quiet || basis.size() <= first || basis.extrapolated_eigenvalues.size() != basis.size())
+    return;
+  const double raw = basis.eigenvalues(first), extrapolated = basis.extrapolated_eigenvalues(first);
+  if (!(raw > 0.0) || !std::isfinite(extrapolated))
+    return;
+  const double change = extrapolated / raw - 1.0;
+  if (std::abs(change) > kKernelWidthWarning)
+    pcl::console::print_warn("Warning: eigenvalue %lld changes by %+.0f %% between the kernel's t and t -> 0 "
+                             "(%.4g raw, %.4g extrapolated): the cloud is sparse for its curvature, expect "
+                             "errors of that size (more points help)\n",
+                             static_cast<long long>(first), 100.0 * change, raw, extrapolated);
+}
+
 inline bool
 solveBasis(const LaplaceOperator& op, std::int64_t n, EigenvalueEstimate reported, double memory_gib, bool quiet,
            HarmonicBasis& basis, EigenSolverResult& stats, std::string& error)
@@ -133,6 +162,7 @@ solveBasis(const LaplaceOperator& op, std::int64_t n, EigenvalueEstimate reporte
   }
   printStage(quiet, "eigen factorisation", stats.factorization_seconds);
   printStage(quiet, "eigen iterations", stats.iteration_seconds);
+  warnIfKernelWidthMatters(basis, quiet);
   return true;
 }
 
