@@ -9,18 +9,25 @@ namespace pcl_pbmh {
 namespace {
 
 /// +1 strict local maximum, -1 strict local minimum, 0 neither (no neighbours: neither).
+/// Coincident neighbours (squared distance 0, copies of the point) are not compared: a basis takes
+/// the same value at one location up to round-off, so the comparison would pick one copy by its
+/// last bits (a cloud stored twice selected 0 but not its copy 1600). Every copy of a point gets
+/// the decision of the location.
 int
 extremumType(const Eigen::VectorXd& h, const RadiusGraph& graph, Eigen::Index i)
 {
   const std::int64_t begin = graph.offsets[i], end = graph.offsets[i + 1];
-  if (begin == end)
-    return 0;
-  bool is_max = true, is_min = true;
+  bool is_max = true, is_min = true, compared = false;
   for (std::int64_t e = begin; e < end && (is_max || is_min); ++e) {
+    if (graph.squared_distances[e] == 0.0)
+      continue;
     const double other = h(graph.indices[e]);
     is_max = is_max && h(i) > other;
     is_min = is_min && h(i) < other;
+    compared = true;
   }
+  if (!compared)
+    return 0;
   return is_max ? 1 : (is_min ? -1 : 0);
 }
 

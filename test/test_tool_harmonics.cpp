@@ -928,7 +928,8 @@ bruteForceSalient(const pcl_pbmh::HarmonicBasis& basis, const Eigen::Matrix3Xd& 
   std::vector<std::vector<Eigen::Index>> nb(N);
   for (Eigen::Index a = 0; a < N; ++a)
     for (Eigen::Index b = 0; b < N; ++b)
-      if (a != b && (p.col(a) - p.col(b)).squaredNorm() <= radius * radius)
+      if (a != b && (p.col(a) - p.col(b)).squaredNorm() <= radius * radius &&
+          (p.col(a) - p.col(b)).squaredNorm() > 0.0) // copies of a point are not compared
         nb[a].push_back(b);
   auto type = [&](int i, Eigen::Index a) {
     if (nb[a].empty())
@@ -1032,6 +1033,30 @@ TEST_F(HarmonicsTools, SalientPointsAreScaleInvariant)
   const std::vector<int> a = readIndices(file("i1.txt")), b = readIndices(file("i2.txt"));
   EXPECT_FALSE(a.empty());
   EXPECT_EQ(a, b);
+}
+
+TEST_F(HarmonicsTools, SalientPointsTreatCopiesOfAPointAlike)
+{
+  // Every point stored twice (point i + n is point i): the basis takes the same value at both
+  // copies up to round-off, and each copy must get the decision of the location (before, the
+  // copies were compared with each other and one of them won by its last bits).
+  const auto eight = pcl_pbmh::makeEight(800, 1.0, 2);
+  pcl_pbmh::ShapeSample twice = eight;
+  const Eigen::Index n = static_cast<Eigen::Index>(eight.cloud.size());
+  for (const auto& p : eight.cloud)
+    twice.cloud.push_back(p);
+  twice.uv.conservativeResize(Eigen::NoChange, 2 * n);
+  twice.uv.rightCols(n) = eight.uv;
+  writeShape("twice.pcd", twice, false);
+  ASSERT_EQ(run("pcl_pbmh_salient", q("twice.pcd") + " " + q("s.pcd") + " -n 10 -indices " + q("i.txt") + " -quiet"),
+            0)
+      << err_;
+  const std::vector<int> idx = readIndices(file("i.txt"));
+  ASSERT_FALSE(idx.empty());
+  ASSERT_EQ(idx.size() % 2, 0u) << "a copy selected without its twin";
+  const std::size_t half = idx.size() / 2;
+  for (std::size_t k = 0; k < half; ++k)
+    EXPECT_EQ(idx[k] + n, idx[k + half]) << k;
 }
 
 TEST_F(HarmonicsTools, SalientFailurePaths)

@@ -18,8 +18,9 @@ enum class SalientExtremum {
 
 /** \brief Salient feature points (paper section 5.5, after Hu et al.): p is selected for the
  * frequency pair (i, i+1) if it is a strict local extremum of both H^i and H^{i+1} over its
- * neighbours in `graph`. The result is the union over i = first .. last - 1, as cloud indices
- * (basis.point_indices), ascending and without repetitions.
+ * neighbours in `graph`. Neighbours at squared distance 0 (copies of p) are not compared, so every
+ * copy of a point shares the decision of its location. The result is the union over
+ * i = first .. last - 1, as cloud indices (basis.point_indices), ascending and without repetitions.
  * \param[in] basis the harmonics (rows = basis.point_indices)
  * \param[in] graph neighbourhoods over the basis rows (same order as the rows of basis.vectors),
  *            e.g. buildRadiusGraph(points, basis.parameters.delta)
