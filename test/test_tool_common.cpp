@@ -677,6 +677,15 @@ TEST(ToolCommonOptions, StrictParsing)
   EXPECT_NE(error.find("-seed"), std::string::npos);
   const char* args2[] = {"tool", "in.pcd", "-n"};
   EXPECT_FALSE(checkOptions(3, const_cast<char**>(args2), values, {}, error));
+  // An option given twice, a value option or a switch: an error, not "the last one wins".
+  const char* twice[] = {"tool", "in.pcd", "-n", "5", "-s", "1", "-n", "6"};
+  EXPECT_FALSE(checkOptions(8, const_cast<char**>(twice), values, {}, error));
+  EXPECT_NE(error.find("-n given twice"), std::string::npos) << error;
+  const char* twice_switch[] = {"tool", "in.pcd", "-x", "-quiet", "-x"};
+  EXPECT_FALSE(checkOptions(5, const_cast<char**>(twice_switch), values, {"-x"}, error));
+  EXPECT_NE(error.find("-x given twice"), std::string::npos) << error;
+  const char* value_like[] = {"tool", "-n", "-s", "-s", "3"}; // the value of -n is "-s": once each
+  EXPECT_TRUE(checkOptions(5, const_cast<char**>(value_like), values, {}, error)) << error;
   EXPECT_TRUE(hasPcdExtension("a/b.PCD"));
   EXPECT_FALSE(hasPcdExtension("a/b.ply"));
   EXPECT_EQ(oneLine("a\nb\n"), "a b");

@@ -55,8 +55,8 @@ printHelp(const char* prog)
   print_info("  -basis FILE         a basis saved by pcl_pbmh_harmonics -basis for this cloud  [computed]\n");
   print_info("  -n N                number of bases to compute  [");
   print_value("%lld", static_cast<long long>(kDefaultBases));
-  print_info("]\n  -operator NAME, -t T, -delta D, -t_factor F, -estimate_normals, -threads T, -memory_limit GB\n"
-             "                      as in pcl_pbmh_harmonics (only when the basis is computed)\n\n");
+  print_info("]\n  -operator NAME, -t T, -delta D, -t_factor F, -local_t, -estimate_normals, -threads T,\n"
+             "  -memory_limit GB    as in pcl_pbmh_harmonics (only when the basis is computed)\n\n");
   print_info("Filter:\n");
   print_info("  -filter F           lowpass: keep the first K bases, drop the rest;\n"
              "                      smooth: gain exp(-(lambda / LAMBDA)^2), nothing above the basis;\n"

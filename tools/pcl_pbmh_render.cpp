@@ -171,23 +171,6 @@ parseRange(const std::string& text, double& lower, double& upper, std::string& e
   return true;
 }
 
-/// Checks on the output path that can be made before any work (the write itself repeats them):
-/// tools::checkOutputPath, and an existing output must be writable (it is replaced by a rename,
-/// which a read-only file would not prevent, but a read-only output is most likely a mistake).
-bool
-checkOutputPath(const std::string& out, const std::string& in, std::string& error)
-{
-  namespace fs = std::filesystem;
-  if (!tools::checkOutputPath(out, {in}, error))
-    return false;
-  std::error_code ec;
-  if (fs::exists(out, ec) && ::access(out.c_str(), W_OK) != 0) {
-    error = out + ": existing output is not writable (" + tools::errnoText(errno) + ")";
-    return false;
-  }
-  return true;
-}
-
 /// One camera: looks from `from` (unit, centre + from * distance) with screen-up `up`.
 struct View
 {
@@ -359,9 +342,10 @@ main(int argc, char** argv)
     explicit_range = true;
   }
   double percentile = kDefaultPercentile;
-  if (tools::parseDouble(argc, argv, "-percentile", percentile, 0.0, 100.0, error) == tools::ParseResult::kError)
+  // Parsed without a range, so the range check below gives the real one, (50, 100].
+  if (tools::parseDouble(argc, argv, "-percentile", percentile, -1e300, 1e300, error) == tools::ParseResult::kError)
     die(error);
-  if (!(percentile > 50.0))
+  if (!(percentile > 50.0 && percentile <= 100.0))
     die("option -percentile: " + formatValue(percentile) + " is out of range (50, 100]");
   std::int64_t point_size_option = 0;
   if (tools::parseInt64(argc, argv, "-point_size", point_size_option, 1, kMaxPointSize, error) ==
@@ -371,7 +355,7 @@ main(int argc, char** argv)
   std::string title = field + "  (" + std::filesystem::path(in_path).filename().string() + ")";
   tools::parseString(argc, argv, "-title", title);
 
-  if (!checkOutputPath(out_path, in_path, error))
+  if (!tools::checkOutputPath(out_path, {in_path}, error))
     die(error);
 
   // ---- load ----

@@ -56,8 +56,8 @@ printHelp(const char* prog)
   print_info("  -basis FILE         a basis saved by pcl_pbmh_harmonics -basis for this cloud  [computed]\n");
   print_info("  -n N                number of bases to compute  [");
   print_value("LAST + 1 (%lld)", static_cast<long long>(kDefaultBases));
-  print_info("]\n  -operator NAME, -t T, -delta D, -t_factor F, -estimate_normals, -threads T, -memory_limit GB\n"
-             "                      as in pcl_pbmh_harmonics (only when the basis is computed)\n\n");
+  print_info("]\n  -operator NAME, -t T, -delta D, -t_factor F, -local_t, -estimate_normals, -threads T,\n"
+             "  -memory_limit GB    as in pcl_pbmh_harmonics (only when the basis is computed)\n\n");
   print_info("Selection:\n");
   print_info("  -first I            first basis index, >= 1 (H^0 is constant)  [");
   print_value("1");

@@ -125,7 +125,8 @@ main(int argc, char** argv)
     return fail("option -projection: '" + o.projection +
                 "' is not one of orthogonal, distance_preserving");
   if (o.radius == 0.0 && o.max_k < o.k)
-    return fail("option -max_k must be at least -k");
+    return fail("option -k: " + std::to_string(o.k) + " is more than -max_k " + std::to_string(o.max_k) +
+                " (the largest neighbourhood; raise -max_k too)");
 
   StageTimer timer(common.quiet);
   timer.start("load");

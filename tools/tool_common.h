@@ -185,10 +185,11 @@ looksLikeOption(const char* arg)
   return true;
 }
 
-/** \brief Reject unknown options and options missing their value.
+/** \brief Reject unknown options, options missing their value and options given twice.
  *
  * pcl::console silently ignores what it does not know; a mistyped option would then run with the
- * default value. This makes a typo an error instead.
+ * default value. This makes a typo an error instead. An option given twice (`-n 5 -n 6`) is an
+ * error too: which one wins would otherwise be a property of the parser, not of the command.
  * \param[in] value_options options followed by a value (e.g. "-n", "-seed")
  * \param[in] switches options without a value (commonSwitches() are always accepted)
  * \param[out] error one-line reason on failure
@@ -202,6 +203,15 @@ checkOptions(int argc,
 {
   std::vector<std::string> all_switches = commonSwitches();
   all_switches.insert(all_switches.end(), switches.begin(), switches.end());
+  std::vector<std::string> seen;
+  const auto once = [&seen, &error](const std::string& option) {
+    if (std::find(seen.begin(), seen.end(), option) != seen.end()) {
+      error = "option " + option + " given twice";
+      return false;
+    }
+    seen.push_back(option);
+    return true;
+  };
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (std::find(value_options.begin(), value_options.end(), a) != value_options.end()) {
@@ -209,11 +219,16 @@ checkOptions(int argc,
         error = "option " + a + " needs a value";
         return false;
       }
+      if (!once(a))
+        return false;
       ++i; // its value, whatever it looks like
       continue;
     }
-    if (std::find(all_switches.begin(), all_switches.end(), a) != all_switches.end())
+    if (std::find(all_switches.begin(), all_switches.end(), a) != all_switches.end()) {
+      if (!once(a))
+        return false;
       continue;
+    }
     if (looksLikeOption(argv[i])) {
       error = "unknown option " + a + " (see -h)";
       return false;
@@ -1212,8 +1227,8 @@ resolveOutputTarget(const std::string& out, OutputTarget& target, std::string& e
 }
 
 /** \brief Whether `out` can be written: not one of `inputs` (same inode or canonical path), not
- *  a directory, its directory exists, is a directory and is writable (for a device or FIFO: it is
- *  writable itself; see OutputTarget). The tools call it for every output before any work, so that
+ *  a directory, its directory exists, is a directory and is writable, and an existing output is
+ *  not write-protected (for a device or FIFO: it is writable itself; see OutputTarget). The tools call it for every output before any work, so that
  *  a long computation is not wasted on an output that cannot be written; saveCloudAtomic() and
  *  writeFileAtomic() call it again when they write.
  * \param[out] error one-line reason, starting with the output path */
@@ -1254,6 +1269,11 @@ checkOutputPath(const std::string& out, const std::vector<std::string>& inputs, 
   }
   if (::access(dir.c_str(), W_OK) != 0) {
     error = out + ": cannot write to directory " + dir.string() + " (" + errnoText(errno) + ")";
+    return false;
+  }
+  // The rename would replace a write-protected file too; its protection says it should stay.
+  if (fs::exists(target.path, ec) && ::access(target.path.c_str(), W_OK) != 0) {
+    error = out + ": the existing output is write-protected (" + errnoText(errno) + ")";
     return false;
   }
   return true;
