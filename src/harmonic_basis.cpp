@@ -18,9 +18,12 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <cerrno>
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -157,7 +160,7 @@ writeHarmonicBasis(std::ostream& out, const HarmonicBasis& basis, std::string& e
   w.raw(basis.vectors.data(), sizeof(double) * N * n);
   const std::uint64_t sum = w.checksum();
   out.write(reinterpret_cast<const char*>(&sum), sizeof(sum));
-out.flush();
+  out.flush();
   if (!out) {
     error = "write error (disk full?)";
     return false;
@@ -168,21 +171,41 @@ out.flush();
 bool
 saveHarmonicBasis(const std::string& path, const HarmonicBasis& basis, std::string& error)
 {
-  // An existing device or FIFO (/dev/null, a pipe) is written to, not replaced by the rename.
+  // An existing device or FIFO (/dev/null, a pipe) is written to, not replaced by the rename. A
+  // FIFO without a reader is an error, not a wait: a non-blocking open finds that out, and holding
+  // it open while the stream opens keeps the stream's own open from blocking.
   struct stat st;
   if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode)) {
-    std::ofstream out(path, std::ios::binary);
-    if (!out) {
-      error = "cannot write '" + path + "'";
+    const int probe = ::open(path.c_str(), O_WRONLY | O_NONBLOCK | O_CLOEXEC);
+    if (probe < 0) {
+      error = errno == ENXIO ? "no process reads the FIFO '" + path + "'" : "cannot write '" + path + "'";
       return false;
     }
-    if (!writeHarmonicBasis(out, basis, error)) {
+    bool ok = false;
+    {
+      std::ofstream out(path, std::ios::binary);
+      ok = out && writeHarmonicBasis(out, basis, error);
+      if (!out && error.empty())
+        error = "cannot write '" + path + "'";
+    }
+    ::close(probe);
+    if (!ok)
       error = "'" + path + "': " + error;
+    return ok;
+  }
+  // A symbolic link stays: the file it names is replaced (or created, for a dangling link).
+  std::string target = path;
+  std::error_code ec;
+  if (std::filesystem::is_symlink(std::filesystem::symlink_status(path, ec))) {
+    const std::filesystem::path named = std::filesystem::read_symlink(path, ec);
+    if (!ec)
+      target = std::filesystem::weakly_canonical(std::filesystem::path(path).parent_path() / named, ec).string();
+    if (ec) {
+      error = "cannot resolve the symbolic link '" + path + "'";
       return false;
     }
-    return true;
   }
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const std::string tmp = target + ".tmp." + std::to_string(::getpid());
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) {
@@ -196,7 +219,7 @@ saveHarmonicBasis(const std::string& path, const HarmonicBasis& basis, std::stri
       return false;
     }
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+  if (std::rename(tmp.c_str(), target.c_str()) != 0) {
     std::remove(tmp.c_str());
     error = "cannot rename temporary file onto '" + path + "'";
     return false;

@@ -9,10 +9,17 @@
 
 #include <Eigen/Dense>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
+#include <thread>
+
+#include <sys/stat.h>
+#include <unistd.h>
 
 using namespace pcl_pbmh;
 using namespace pcl_pbmh::test;
@@ -213,6 +220,45 @@ TEST(ManifoldHarmonics, BasisFileRoundTripAndCorruption)
   EXPECT_FALSE(loadHarmonicBasis(path + ".junk", loaded, error));
   EXPECT_FALSE(loadHarmonicBasis("does/not/exist.pbmh", loaded, error));
   EXPECT_EQ(loaded.vectors, basis.vectors) << "a failed load leaves the target untouched";
+}
+
+TEST(ManifoldHarmonics, BasisFileThroughLinksAndFifos)
+{
+  // saveHarmonicBasis keeps a symbolic link (the file it names is replaced) and writes through a
+  // FIFO instead of replacing it with a regular file; writeHarmonicBasis gives the same bytes.
+  namespace fs = std::filesystem;
+  const Cloud::Ptr cloud = positions(makeSphere(400, Sampling::kFibonacci));
+  const HarmonicBasis basis = defaultBasis(cloud, 4);
+  const fs::path dir = fs::temp_directory_path() / ("pbmh_basis_links_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::string error;
+  std::ostringstream direct;
+  ASSERT_TRUE(writeHarmonicBasis(direct, basis, error)) << error;
+  const auto bytesOf = [](const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  fs::create_symlink("target.pbmh", dir / "link.pbmh");
+  ASSERT_TRUE(saveHarmonicBasis((dir / "link.pbmh").string(), basis, error)) << error;
+  EXPECT_TRUE(fs::is_symlink(dir / "link.pbmh"));
+  EXPECT_EQ(bytesOf(dir / "target.pbmh"), direct.str());
+  ASSERT_EQ(::mkfifo((dir / "fifo").c_str(), 0600), 0);
+  EXPECT_FALSE(saveHarmonicBasis((dir / "fifo").string(), basis, error)); // no reader: an error, not a wait
+  EXPECT_NE(error.find("no process reads"), std::string::npos) << error;
+  std::string received;
+  std::thread reader([&] { received = bytesOf(dir / "fifo"); });
+  bool saved = false;
+  for (int attempt = 0; attempt < 200 && !saved; ++attempt) { // until the reader has opened it
+    saved = saveHarmonicBasis((dir / "fifo").string(), basis, error);
+    if (!saved)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  reader.join();
+  EXPECT_TRUE(saved) << error;
+  EXPECT_EQ(received, direct.str());
+  EXPECT_TRUE(fs::is_fifo(dir / "fifo"));
+  std::error_code ec;
+  fs::remove_all(dir, ec);
 }
 
 TEST(ManifoldHarmonics, SolverFailuresAreErrors)

@@ -91,8 +91,9 @@ bool
 writeHarmonicBasis(std::ostream& out, const HarmonicBasis& basis, std::string& error);
 
 /** \brief Write a basis to a file (see writeHarmonicBasis()), atomically: a temporary file
- *  renamed over `path`. An existing device or FIFO (/dev/null, a pipe) is written to instead,
- *  never replaced. Returns false and sets `error` on failure. */
+ *  renamed over `path` (over the file it names, when `path` is a symbolic link: the link stays).
+ *  An existing device or FIFO (/dev/null, a pipe) is written to instead, never replaced. Returns
+ *  false and sets `error` on failure. */
 bool
 saveHarmonicBasis(const std::string& path, const HarmonicBasis& basis, std::string& error);
 
