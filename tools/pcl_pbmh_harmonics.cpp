@@ -235,7 +235,9 @@ main(int argc, char** argv)
       // Through the tools' atomic writer: the same output rules as every other file (not an
       // input, links followed, a device or FIFO written through).
       std::string basis_error;
-      const auto write = [&basis, &basis_error](std::ostream& os) { return writeHarmonicBasis(os, basis, basis_error); };
+      const auto write = [&basis, &basis_error](std::ostream& os) {
+        return writeHarmonicBasis(os, basis, basis_error);
+      };
       if (!writeFileAtomic(basis_path, write, inputs, error))
         return fail(basis_error.empty() ? error : basis_path + ": " + basis_error);
       timer.stop();

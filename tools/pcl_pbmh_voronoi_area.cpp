@@ -107,7 +107,8 @@ main(int argc, char** argv)
       parseInt64(argc, argv, "-max_k", o.max_k, 3, 1000000, error) == ParseResult::kError ||
       parseDouble(argc, argv, "-radius", o.radius, 0.0, 1e300, error) == ParseResult::kError ||
       parseInt64(argc, argv, "-threads", o.threads, 0, 4096, error) == ParseResult::kError ||
-      parseDouble(argc, argv, "-duplicate_tol", o.duplicate_tol, 0.0, kMaxDuplicateTolerance, error) == ParseResult::kError ||
+      parseDouble(argc, argv, "-duplicate_tol", o.duplicate_tol, 0.0, kMaxDuplicateTolerance, error) ==
+          ParseResult::kError ||
       parseDouble(argc, argv, "-slim", o.slim, 0.0, 0.999999, error) == ParseResult::kError)
     return fail(error);
   parseString(argc, argv, "-policy", o.policy);

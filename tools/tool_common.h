@@ -1033,7 +1033,7 @@ loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error,
     const std::size_t values_per_point = token_type.size();
     std::ifstream in(path, std::ios::binary);
     in.seekg(static_cast<std::streamoff>(data_idx));
-    std::string line, bad;
+    std::string line;
     std::uint64_t lines = 0;
     std::vector<std::pair<std::size_t, std::size_t>> tokens; // (begin, length) in line
     while (std::getline(in, line)) {
@@ -1058,13 +1058,15 @@ loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error,
                 std::to_string(tokens.size()) + " values, expected " + std::to_string(values_per_point) + ")";
         return false;
       }
-      for (std::size_t t = 0; t < tokens.size(); ++t)
-        if (!detail::asciiValueFits(line.substr(tokens[t].first, tokens[t].second), token_type[t])) {
+      for (std::size_t t = 0; t < tokens.size(); ++t) {
+        const std::string value = line.substr(tokens[t].first, tokens[t].second);
+        if (!detail::asciiValueFits(value, token_type[t])) {
           error = path + ": corrupt PCD file (data line " + std::to_string(lines + 1) + ", value " +
-                  std::to_string(t + 1) + " '" + oneLine(line.substr(tokens[t].first, std::min<std::size_t>(tokens[t].second, 32))) +
-                  "' is not a " + detail::datatypeName(token_type[t]) + " number)";
+                  std::to_string(t + 1) + " '" + oneLine(value.substr(0, 32)) + "' is not a " +
+                  detail::datatypeName(token_type[t]) + " number)";
           return false;
         }
+      }
       ++lines;
     }
     if (lines < n) {
@@ -1228,9 +1230,10 @@ resolveOutputTarget(const std::string& out, OutputTarget& target, std::string& e
 
 /** \brief Whether `out` can be written: not one of `inputs` (same inode or canonical path), not
  *  a directory, its directory exists, is a directory and is writable, and an existing output is
- *  not write-protected (for a device or FIFO: it is writable itself; see OutputTarget). The tools call it for every output before any work, so that
- *  a long computation is not wasted on an output that cannot be written; saveCloudAtomic() and
- *  writeFileAtomic() call it again when they write.
+ *  not write-protected (for a device or FIFO: it is writable itself; see OutputTarget). The tools
+ *  call it for every output before any work, so that a long computation is not wasted on an
+ *  output that cannot be written; saveCloudAtomic() and writeFileAtomic() call it again when they
+ *  write.
  * \param[out] error one-line reason, starting with the output path */
 inline bool
 checkOutputPath(const std::string& out, const std::vector<std::string>& inputs, std::string& error)
@@ -1327,7 +1330,8 @@ writeThrough(const std::string& tmp_path, const std::string& path, std::string& 
   const int fd = ::open(path.c_str(), O_WRONLY | O_NONBLOCK | O_CLOEXEC);
   if (fd < 0) {
     const int err = errno;
-    error = path + (err == ENXIO ? ": no process reads this FIFO" : ": cannot open for writing (" + errnoText(err) + ")");
+    error = path + (err == ENXIO ? std::string(": no process reads this FIFO")
+                                 : ": cannot open for writing (" + errnoText(err) + ")");
     return false;
   }
   const int flags = ::fcntl(fd, F_GETFL);
