@@ -1066,6 +1066,22 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
             " must be in (0, 1] (or 0 for the default)";
     return false;
   }
+  // Tolerances that cannot be met (NaN, <= 0, >= 1) would run every restart and then report "did
+  // not converge"; negative counts would clamp silently (max_iterations = 0 is legal: no
+  // iterations, so a start that has not converged is reported as such).
+  const auto positiveBelowOne = [](double v) { return v > 0.0 && v < 1.0; };
+  if (!positiveBelowOne(options.tolerance) || !positiveBelowOne(options.lobpcg_tolerance)) {
+    error = "solver tolerances must be in (0, 1): tolerance " + std::to_string(options.tolerance) +
+            ", lobpcg_tolerance " + std::to_string(options.lobpcg_tolerance);
+    return false;
+  }
+  if (options.max_iterations < 0 || options.band_size < 1 || options.block_size < 0 || options.dense_limit < 0) {
+    error = "solver counts out of range: max_iterations " + std::to_string(options.max_iterations) +
+            ", block_size " + std::to_string(options.block_size) + ", dense_limit " +
+            std::to_string(options.dense_limit) + " must be >= 0, band_size " + std::to_string(options.band_size) +
+            " >= 1";
+    return false;
+  }
   const Eigen::Index N = stiffness.rows();
   if (stiffness.cols() != N || mass.size() != N) {
     error = "stiffness and mass sizes do not match";

@@ -47,6 +47,14 @@ struct Fnv1a
   }
 };
 
+/// The shape a basis file may have: N rows of a cloud of cloud_size points, 1 <= n <= N bases
+/// (and bounds that keep a corrupt header from asking for absurd allocations).
+bool
+storableShape(std::int64_t N, std::int64_t n, std::int64_t cloud_size)
+{
+  return N > 0 && n > 0 && n <= N && cloud_size >= N && N <= (std::int64_t(1) << 31) && n <= 1000000;
+}
+
 class Writer
 {
 public:
@@ -129,6 +137,18 @@ writeHarmonicBasis(std::ostream& out, const HarmonicBasis& basis, std::string& e
     error = "inconsistent basis sizes";
     return false;
   }
+  // What loadHarmonicBasis() checks, checked before writing: a file it would refuse is not written.
+  if (!storableShape(N, n, basis.cloud_size)) {
+    error = "not a basis that can be stored (N = " + std::to_string(N) + " rows, n = " + std::to_string(n) +
+            " bases, cloud_size = " + std::to_string(basis.cloud_size) + ")";
+    return false;
+  }
+  for (const int i : basis.point_indices)
+    if (i < 0 || i >= basis.cloud_size) {
+      error = "point index " + std::to_string(i) + " outside the cloud of " + std::to_string(basis.cloud_size) +
+              " points";
+      return false;
+    }
   Eigen::VectorXd extrapolated = basis.extrapolated_eigenvalues;
   if (extrapolated.size() != n)
     extrapolated = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
@@ -256,8 +276,8 @@ loadHarmonicBasis(const std::string& path, HarmonicBasis& basis, std::string& er
     error = "basis file '" + path + "' is truncated";
     return false;
   }
-  if (N <= 0 || n <= 0 || n > N || cloud_size < N || N > (std::int64_t(1) << 31) || n > 1000000 ||
-      type < 0 || type > 5 || rule < 0 || rule > 3 || reported < 0 || reported > 2) {
+  if (!storableShape(N, n, cloud_size) || type < 0 || type > 5 || rule < 0 || rule > 3 || reported < 0 ||
+      reported > 2) {
     error = "basis file '" + path + "' has an invalid header";
     return false;
   }

@@ -193,6 +193,43 @@ estimateSheetNoise(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& norma
   return noise;
 }
 
+namespace {
+
+/// The options' fields that a rule reads, each in its meaningful range; throws
+/// std::invalid_argument naming the field (a NaN tolerance or a negative sample count would
+/// otherwise be clamped or pass every test silently). t itself is checked where it is used.
+void
+validateHeatKernelOptions(const HeatKernelOptions& o)
+{
+  const auto finite = [](double v) { return std::isfinite(v); };
+  const auto require = [](bool ok, const std::string& what) {
+    if (!ok)
+      throw std::invalid_argument("selectHeatKernelParameters: " + what);
+  };
+  require(finite(o.cutoff_factor) && o.cutoff_factor > 0.0, "cutoff_factor must be positive and finite");
+  require(finite(o.delta) && o.delta >= 0.0, "delta must be 0 (cutoff_factor sqrt(t)) or positive and finite");
+  if (o.rule == ParameterRule::kRelativeToSpacing)
+    require(finite(o.t_factor) && o.t_factor > 0.0, "t_factor must be positive and finite");
+  if (o.rule == ParameterRule::kPaper) {
+    require(finite(o.paper_xi) && o.paper_xi > -2.0, "paper_xi must be finite and > -2");
+    require(finite(o.paper_epsilon) && o.paper_epsilon >= 0.0,
+            "paper_epsilon must be 0 (estimate) or positive and finite");
+  }
+  if (o.rule == ParameterRule::kAutomatic) {
+    require(finite(o.moment_tolerance) && o.moment_tolerance > 0.0, "moment_tolerance must be positive and finite");
+    require(o.moment_samples >= 1, "moment_samples must be at least 1");
+    require(o.refinement_steps >= 0, "refinement_steps must be >= 0");
+    require(finite(o.cutoff_error_share) && o.cutoff_error_share >= 0.0,
+            "cutoff_error_share must be >= 0 and finite");
+    require(finite(o.smallest_cutoff_factor) && o.smallest_cutoff_factor > 0.0,
+            "smallest_cutoff_factor must be positive and finite");
+  }
+  if (o.local_heat_time)
+    require(o.local_heat_time_neighbours >= 1, "local_heat_time_neighbours must be at least 1");
+}
+
+} // namespace
+
 void
 selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,
                            const Eigen::VectorXd& sheet_noise, const Eigen::VectorXd& areas,
@@ -200,6 +237,7 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
                            double paper_epsilon, const HeatKernelOptions& options, OperatorParameters& parameters,
                            HeatTimeSelection* selection)
 {
+  validateHeatKernelOptions(options);
   parameters.rule = options.rule;
   parameters.spacing = spacing;
   const double h2 = spacing * spacing;

@@ -67,6 +67,11 @@ computeManifoldHarmonics(const LaplaceOperator& op, const HarmonicsOptions& opti
               "' is not symmetric: its eigenvectors are no orthonormal basis (use its symmetrisation)";
       return false;
     }
+    if (!op.point_indices.empty() && op.point_indices.size() != static_cast<std::size_t>(op.size())) {
+      error = "the operator has " + std::to_string(op.point_indices.size()) + " point indices for its " +
+              std::to_string(op.size()) + " rows (empty means rows = cloud points)";
+      return false;
+    }
     if (options.number_of_bases < 1 || options.number_of_bases > op.size()) {
       error = "number of bases " + std::to_string(options.number_of_bases) + " must be between 1 and the " +
               std::to_string(op.size()) + " points of the operator";
@@ -84,7 +89,7 @@ computeManifoldHarmonics(const LaplaceOperator& op, const HarmonicsOptions& opti
     basis.parameters = op.parameters;
     basis.reported = options.reported;
     basis.cloud_size = op.cloud_size > 0 ? op.cloud_size : static_cast<int>(op.size());
-    if (op.point_indices.size() == static_cast<std::size_t>(op.size()))
+    if (!op.point_indices.empty())
       basis.point_indices = op.point_indices;
     else {
       basis.point_indices.resize(op.size());

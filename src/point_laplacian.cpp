@@ -9,6 +9,7 @@
 
 namespace pcl_pbmh {
 template class PointLaplacian<pcl::PointXYZ, pcl::Normal>;
+template class PointLaplacian<pcl::PointXYZ, pcl::PointNormal>;
 template class PointLaplacian<pcl::PointXYZI, pcl::Normal>;
 template class PointLaplacian<pcl::PointXYZRGB, pcl::Normal>;
 template class PointLaplacian<pcl::PointXYZRGBA, pcl::Normal>;
@@ -16,4 +17,5 @@ template class PointLaplacian<pcl::PointNormal, pcl::Normal>;
 template class PointLaplacian<pcl::PointXYZRGBNormal, pcl::Normal>;
 template class PointLaplacian<pcl::PointNormal, pcl::PointNormal>;
 template class PointLaplacian<pcl::PointXYZRGBNormal, pcl::PointXYZRGBNormal>;
+template class PointLaplacian<pcl::PointXYZINormal, pcl::PointXYZINormal>;
 } // namespace pcl_pbmh

@@ -4,18 +4,41 @@
 #include <pcl_pbmh/spectral_transform.h>
 
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 namespace pcl_pbmh {
+namespace {
+
+/// Eigen checks the sizes of products only in debug builds: a release build reads out of bounds.
+void
+requireRows(const char* function, const char* what, Eigen::Index rows, Eigen::Index expected, const char* of)
+{
+  if (rows != expected)
+    throw std::invalid_argument(std::string(function) + ": " + what + " has " + std::to_string(rows) +
+                                " rows, the basis has " + std::to_string(expected) + " " + of);
+}
+
+void
+requireConsistentBasis(const char* function, const HarmonicBasis& basis)
+{
+  requireRows(function, "the mass vector", basis.mass.size(), basis.vectors.rows(), "points");
+}
+
+} // namespace
 
 Eigen::MatrixXd
 forwardTransform(const HarmonicBasis& basis, const Eigen::MatrixXd& fields)
 {
+  requireConsistentBasis("forwardTransform", basis);
+  requireRows("forwardTransform", "the field matrix", fields.rows(), basis.vectors.rows(), "points");
   return basis.vectors.transpose() * (basis.mass.asDiagonal() * fields);
 }
 
 Eigen::MatrixXd
 inverseTransform(const HarmonicBasis& basis, const Eigen::MatrixXd& coefficients)
 {
+  requireRows("inverseTransform", "the coefficient matrix", coefficients.rows(), basis.vectors.cols(), "bases");
   return basis.vectors * coefficients;
 }
 
@@ -23,8 +46,9 @@ Eigen::MatrixXd
 spectralFilter(const HarmonicBasis& basis, const Eigen::MatrixXd& fields, const TransferFunction& gain,
                double residual_gain)
 {
-  const Eigen::MatrixXd coefficients = forwardTransform(basis, fields);
+  const Eigen::MatrixXd coefficients = forwardTransform(basis, fields); // checks the sizes
   const Eigen::VectorXd& lambda = basis.reportedEigenvalues();
+  requireRows("spectralFilter", "the eigenvalue vector", lambda.size(), basis.vectors.cols(), "bases");
   Eigen::VectorXd g(basis.size());
   for (Eigen::Index i = 0; i < g.size(); ++i) {
     const double value = std::isfinite(lambda(i)) ? lambda(i) : basis.eigenvalues(i);

@@ -261,6 +261,42 @@ TEST(ManifoldHarmonics, BasisFileThroughLinksAndFifos)
   fs::remove_all(dir, ec);
 }
 
+TEST(ManifoldHarmonics, WhatCannotBeLoadedIsNotSavedAndSizesAreChecked)
+{
+  const Cloud::Ptr cloud = positions(makeSphere(300, Sampling::kFibonacci));
+  const HarmonicBasis basis = defaultBasis(cloud, 4);
+  const std::string path = "test_basis_unloadable.pbmh";
+  std::string error;
+  ASSERT_TRUE(saveHarmonicBasis(path, basis, error)) << error;
+  std::ifstream before_in(path, std::ios::binary);
+  const std::string before(std::istreambuf_iterator<char>(before_in), {});
+  // Bases loadHarmonicBasis would refuse: not written, the existing file kept.
+  HarmonicBasis small_cloud = basis, bad_index = basis, negative_index = basis;
+  small_cloud.cloud_size = 5;
+  bad_index.point_indices[0] = 99999;
+  negative_index.point_indices[0] = -3;
+  for (const HarmonicBasis* b : {&small_cloud, &bad_index, &negative_index}) {
+    EXPECT_FALSE(saveHarmonicBasis(path, *b, error));
+    EXPECT_FALSE(error.empty());
+  }
+  EXPECT_FALSE(saveHarmonicBasis(path, HarmonicBasis(), error)); // no basis at all
+  std::ifstream after_in(path, std::ios::binary);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(after_in), {}), before);
+  // Transforms of the wrong size: an error, not a read out of bounds.
+  EXPECT_THROW(forwardTransform(basis, Eigen::MatrixXd::Ones(10, 1)), std::invalid_argument);
+  EXPECT_THROW(inverseTransform(basis, Eigen::MatrixXd::Ones(3, 1)), std::invalid_argument);
+  EXPECT_THROW(spectralFilter(basis, Eigen::MatrixXd::Ones(10, 1), sharpLowPass(2), 0.0), std::invalid_argument);
+  EXPECT_EQ(inverseTransform(basis, forwardTransform(basis, Eigen::MatrixXd::Ones(300, 1))).rows(), 300);
+  // An operator whose point indices do not match its rows.
+  LaplaceOperator op = defaultOperator(cloud);
+  op.point_indices.assign(10, 0);
+  HarmonicsOptions options;
+  options.number_of_bases = 4;
+  HarmonicBasis out;
+  EXPECT_FALSE(computeManifoldHarmonics(op, options, out, error));
+  EXPECT_NE(error.find("point indices"), std::string::npos) << error;
+}
+
 TEST(ManifoldHarmonics, SolverFailuresAreErrors)
 {
   const LaplaceOperator op = defaultOperator(positions(makeSphere(2000, Sampling::kFibonacci)));

@@ -4,12 +4,15 @@
 #include "support/pipeline.h"
 
 #include <pcl_pbmh/generalized_eigensolver.h>
+#include <pcl_pbmh/voronoi_area.h>
 
 #include <Eigen/Eigenvalues>
 
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
+#include <numeric>
 #include <random>
 
 using namespace pcl_pbmh;
@@ -337,6 +340,20 @@ TEST(PointLaplacian, InvalidInputFailsCleanly)
   laplacian.setIndices(subset);
   EXPECT_FALSE(laplacian.compute(op)); // subsets rejected
   EXPECT_NE(laplacian.getLastError().find("global"), std::string::npos);
+  // A list of the cloud's length that repeats or leaves points out, or names points outside the
+  // cloud, is a subset too; every point once, in order, is accepted.
+  pcl::IndicesPtr zeros(new pcl::Indices(cloud->size(), 0));
+  laplacian.setIndices(zeros);
+  EXPECT_FALSE(laplacian.compute(op));
+  pcl::IndicesPtr outside(new pcl::Indices(cloud->size()));
+  std::iota(outside->begin(), outside->end(), 0);
+  (*outside)[7] = 99999;
+  laplacian.setIndices(outside);
+  EXPECT_FALSE(laplacian.compute(op));
+  pcl::IndicesPtr all(new pcl::Indices(cloud->size()));
+  std::iota(all->begin(), all->end(), 0);
+  laplacian.setIndices(all);
+  EXPECT_TRUE(laplacian.compute(op)) << laplacian.getLastError();
 
   PointLaplacian<pcl::PointXYZ> bad_normals;
   bad_normals.setInputCloud(cloud);
@@ -349,6 +366,81 @@ TEST(PointLaplacian, InvalidInputFailsCleanly)
   nan_cloud->is_dense = false;
   all_nan.setInputCloud(nan_cloud);
   EXPECT_FALSE(all_nan.compute(op));
+}
+
+TEST(PointLaplacian, GivenAreasWithoutNormalsGiveTheSameOperator)
+{
+  // Areas from VoronoiAreaEstimation, no normals: the normals are still estimated (the same ones
+  // the default path estimates), so the operator is the default one, bit for bit; and with the
+  // estimator's own normals as well.
+  const Cloud::Ptr cloud = positions(makeSphere(1500, Sampling::kRandom, 5));
+  const LaplaceOperator reference = defaultOperator(cloud);
+  VoronoiAreaEstimation<pcl::PointXYZ, pcl::Normal, PointVoronoiArea> estimator;
+  estimator.setInputCloud(cloud);
+  pcl::PointCloud<PointVoronoiArea>::Ptr areas(new pcl::PointCloud<PointVoronoiArea>);
+  estimator.compute(*areas);
+  ASSERT_EQ(areas->size(), cloud->size());
+  for (const bool with_normals : {false, true}) {
+    SCOPED_TRACE(with_normals ? "areas and normals" : "areas only");
+    PointLaplacian<pcl::PointXYZ> laplacian;
+    laplacian.setInputCloud(cloud);
+    laplacian.setInputAreas(areas);
+    if (with_normals)
+      laplacian.setInputNormals(estimator.getNormals());
+    LaplaceOperator op;
+    ASSERT_TRUE(laplacian.compute(op)) << laplacian.getLastError();
+    ASSERT_EQ(op.stiffness.nonZeros(), reference.stiffness.nonZeros());
+    EXPECT_TRUE(Eigen::Map<const Eigen::VectorXd>(op.stiffness.valuePtr(), op.stiffness.nonZeros()) ==
+                Eigen::Map<const Eigen::VectorXd>(reference.stiffness.valuePtr(), reference.stiffness.nonZeros()));
+    EXPECT_EQ(op.mass, reference.mass);
+  }
+}
+
+TEST(PointLaplacian, OptionsOutsideTheirRangeAreErrorsNamingTheField)
+{
+  // Before, a negative or NaN delta fell back to 7 sqrt(t), 0 samples were clamped to 1 and a NaN
+  // tolerance ran with converged = false and no error.
+  const Cloud::Ptr cloud = positions(makeSphere(500, Sampling::kFibonacci));
+  const std::vector<std::pair<std::string, std::function<void(HeatKernelOptions&)>>> bad = {
+      {"delta", [](HeatKernelOptions& o) { o.rule = ParameterRule::kExplicit; o.t = 0.003; o.delta = -1.0; }},
+      {"delta", [](HeatKernelOptions& o) { o.rule = ParameterRule::kExplicit; o.t = 0.003; o.delta = NAN; }},
+      {"moment_samples", [](HeatKernelOptions& o) { o.moment_samples = 0; }},
+      {"moment_tolerance", [](HeatKernelOptions& o) { o.moment_tolerance = NAN; }},
+      {"moment_tolerance", [](HeatKernelOptions& o) { o.moment_tolerance = -1.0; }},
+      {"cutoff_error_share", [](HeatKernelOptions& o) { o.cutoff_error_share = -1.0; }},
+      {"smallest_cutoff_factor", [](HeatKernelOptions& o) { o.smallest_cutoff_factor = NAN; }},
+      {"t_factor", [](HeatKernelOptions& o) { o.rule = ParameterRule::kRelativeToSpacing; o.t_factor = 0.0; }},
+      {"paper_epsilon", [](HeatKernelOptions& o) { o.rule = ParameterRule::kPaper; o.paper_epsilon = -1.0; }},
+      {"local_heat_time_neighbours",
+       [](HeatKernelOptions& o) { o.local_heat_time = true; o.local_heat_time_neighbours = -1; }},
+  };
+  for (const auto& [field, set] : bad) {
+    SCOPED_TRACE(field);
+    HeatKernelOptions options;
+    set(options);
+    PointLaplacian<pcl::PointXYZ> laplacian;
+    laplacian.setInputCloud(cloud);
+    laplacian.setHeatKernelOptions(options);
+    LaplaceOperator op;
+    EXPECT_FALSE(laplacian.compute(op));
+    EXPECT_NE(laplacian.getLastError().find(field), std::string::npos) << laplacian.getLastError();
+  }
+  // The solver's tolerances and counts likewise.
+  const LaplaceOperator op = defaultOperator(cloud);
+  for (const double tolerance : {0.0, -1.0, 1.0, double(NAN)}) {
+    EigenSolverOptions options;
+    options.tolerance = tolerance;
+    EigenSolverResult result;
+    std::string error;
+    EXPECT_FALSE(solveSmallestEigenpairs(op.stiffness, op.mass, 5, options, result, error)) << tolerance;
+    EXPECT_NE(error.find("tolerance"), std::string::npos) << error;
+  }
+  EigenSolverOptions negative;
+  negative.max_iterations = -1;
+  EigenSolverResult result;
+  std::string error;
+  EXPECT_FALSE(solveSmallestEigenpairs(op.stiffness, op.mass, 5, negative, result, error));
+  EXPECT_NE(error.find("max_iterations"), std::string::npos) << error;
 }
 
 TEST(PointLaplacian, ThreadCountDoesNotChangeTheOperator)

@@ -658,6 +658,14 @@ TEST(VoronoiArea, BadInputIsRejectedWithoutThrowing)
     est.compute(out);
     EXPECT_TRUE(out.empty());
   }
+  for (const int bad_index : {-1, 200, 2000000}) {
+    Estimator est; // an index outside the cloud: an error, not a crash
+    est.setInputCloud(c);
+    pcl::IndicesPtr indices(new pcl::Indices{0, 1, bad_index});
+    est.setIndices(indices);
+    est.compute(out);
+    EXPECT_TRUE(out.empty()) << bad_index;
+  }
   for (const double tolerance : {-1e-9, pcl_pbmh::kMaxDuplicateTolerance * 1.0001, 0.5,
                                  std::numeric_limits<double>::quiet_NaN()}) {
     Estimator est; // a duplicate tolerance that would merge neighbouring samples (or no number)
@@ -672,6 +680,38 @@ TEST(VoronoiArea, BadInputIsRejectedWithoutThrowing)
     est.setDuplicateTolerance(pcl_pbmh::kMaxDuplicateTolerance);
     est.compute(out);
     ASSERT_EQ(out.size(), c->size());
+  }
+}
+
+TEST(VoronoiArea, SearchMethodOverIndicesIsRebuiltOverTheWholeCloud)
+{
+  // Every point is a Voronoi site: a search method restricted to some points would leave the
+  // others out of every cell (total area 21.4 instead of 4 pi, found by a sweep). It is rebuilt
+  // over the whole input: the same areas as with the default search.
+  const Cloud::Ptr c = randomSphere(2000, 7);
+  const AreaRun reference = run(c);
+  pcl::IndicesPtr even(new pcl::Indices);
+  for (int i = 0; i < 2000; i += 2)
+    even->push_back(i);
+  for (const bool ours : {true, false}) {
+    SCOPED_TRACE(ours ? "ExactKdTreeSearch" : "pcl::search::KdTree");
+    pcl::search::Search<pcl::PointXYZ>::Ptr search;
+    if (ours)
+      search.reset(new pcl_pbmh::ExactKdTreeSearch<pcl::PointXYZ>);
+    else
+      search.reset(new pcl::search::KdTree<pcl::PointXYZ>);
+    search->setInputCloud(c, even);
+    Estimator est;
+    est.setInputCloud(c);
+    est.setSearchMethod(search);
+    Areas out;
+    est.compute(out);
+    ASSERT_EQ(out.size(), c->size());
+    double total = 0.0;
+    for (const auto& a : out)
+      total += a.area;
+    EXPECT_NEAR(total / reference.total, 1.0, 1e-12);
+    EXPECT_EQ(out[0].area, reference.areas[0].area);
   }
 }
 

@@ -85,8 +85,9 @@ double
 correctHeatKernelEigenvalue(double mu, double t);
 
 /** \brief Write a basis in the versioned little-endian binary format ("PBMHBAS1") to a stream
- *  (opened in binary mode). Returns false and sets `error` for inconsistent sizes or a stream
- *  failure. */
+ *  (opened in binary mode). Returns false and sets `error`, writing nothing, for a basis that
+ *  loadHarmonicBasis() would refuse (inconsistent sizes, no basis, cloud_size below the rows, a
+ *  point index outside the cloud), and for a stream failure. */
 bool
 writeHarmonicBasis(std::ostream& out, const HarmonicBasis& basis, std::string& error);
 

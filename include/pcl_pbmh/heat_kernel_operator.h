@@ -153,7 +153,10 @@ estimateSheetNoise(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& norma
  * neighbourhood is collected once (one pass over the cloud, no index over all N points) and summed
  * in a geometric order (distance, then coordinates). Scale, rotation and translation invariant:
  * everything is measured in units of h.
- * \throws std::invalid_argument for the automatic rule without a positive spacing (finite square)
+ * \throws std::invalid_argument for the automatic rule without a positive spacing (finite square),
+ *         and for an option outside its range (a NaN or non-positive tolerance, cutoff factor or
+ *         t_factor, a negative or NaN delta, fewer than one sample or neighbour, ...), named in the
+ *         message
  */
 void
 selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,

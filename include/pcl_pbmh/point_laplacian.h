@@ -39,7 +39,7 @@ namespace pcl_pbmh {
  * the delta-ball graph); they use the same t and delta.
  *
  * The operator is global: it is built over every finite point of the input cloud; setIndices()
- * with a subset is rejected. Non-finite points get no operator row: LaplaceOperator::point_indices
+ * with anything but every point once, in order, is rejected. Non-finite points get no operator row: LaplaceOperator::point_indices
  * maps rows to cloud indices. compute() reports problems with PCL_ERROR and returns false; it
  * never throws.
  *
@@ -62,7 +62,10 @@ public:
   /** \brief Normals defining the tangent planes (one per input point, any orientation). Optional:
    *  without them, PCA normals are estimated together with the Voronoi cells. */
   void setInputNormals(const typename NormalCloud::ConstPtr& normals) { normals_ = normals; }
-  /** \brief Precomputed cell areas (output of VoronoiAreaEstimation on the same cloud). Optional. */
+  /** \brief Precomputed cell areas (output of VoronoiAreaEstimation on the same cloud). Optional.
+   *  Without normals (or with some unusable) the normals are still estimated, by
+   *  VoronoiAreaEstimation as without areas (its areas then unused): pass the normals the areas
+   *  were computed with (VoronoiAreaEstimation::getNormals()) to skip that. */
   void setInputAreas(const AreaCloud::ConstPtr& areas) { areas_ = areas; }
   /** \brief Search method for the area estimation's kNN (default: KdTreeFLANN). */
   void setSearchMethod(const KdTreePtr& tree) { tree_ = tree; }

@@ -15,12 +15,14 @@ namespace pcl_pbmh {
  * \param[in] basis n bases over N points
  * \param[in] fields N x k, one field per column (e.g. x, y, z)
  * \return n x k spectral coefficients (C(i, c) = <f_c, H^i>_M)
+ * \throws std::invalid_argument when fields does not have N rows (or the basis' mass not N values)
  */
 Eigen::MatrixXd
 forwardTransform(const HarmonicBasis& basis, const Eigen::MatrixXd& fields);
 
 /** \brief Inverse transform: F = H C (N x k) for n x k coefficients. With n < N this is the
- *  M-orthogonal projection of the original fields onto the span of the basis. */
+ *  M-orthogonal projection of the original fields onto the span of the basis.
+ * \throws std::invalid_argument when coefficients does not have n rows */
 Eigen::MatrixXd
 inverseTransform(const HarmonicBasis& basis, const Eigen::MatrixXd& coefficients);
 
@@ -35,6 +37,7 @@ using TransferFunction = std::function<double(int index, double eigenvalue)>;
  * low frequencies (band enhancement / detail exaggeration keep the fine detail).
  * \param[in] fields N x k
  * \return N x k filtered fields
+ * \throws std::invalid_argument as forwardTransform(), or for a basis without n eigenvalues
  */
 Eigen::MatrixXd
 spectralFilter(const HarmonicBasis& basis, const Eigen::MatrixXd& fields, const TransferFunction& gain,

@@ -42,8 +42,15 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
   if (!this->initCompute())
     return fail("invalid input cloud or indices");
   const std::size_t cloud_size = input_->size();
-  if (!fake_indices_ && indices_->size() != cloud_size)
-    return fail("the operator is global: index subsets are not supported (filter the cloud first)");
+  // The operator is global: indices may only name every point once, in order (a list of the
+  // cloud's length that repeats or skips points is a subset too).
+  if (!fake_indices_) {
+    bool identity = indices_->size() == cloud_size;
+    for (std::size_t r = 0; identity && r < cloud_size; ++r)
+      identity = (*indices_)[r] == static_cast<pcl::index_t>(r);
+    if (!identity)
+      return fail("the operator is global: index subsets are not supported (filter the cloud first)");
+  }
   if (cloud_size == 0)
     return fail("input cloud is empty");
   if (normals_ && normals_->size() != cloud_size)
@@ -58,10 +65,16 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
     // Stage 1: areas and normals.
     progress("areas", 0.0);
     pcl::PointCloud<pcl::Normal>::ConstPtr estimated_normals;
-    if (areas_) {
-      used_areas_ = areas_;
+    // Given areas with missing or unusable normals still need the tangent planes: they come from
+    // the same estimator (its normals, its areas left unused), so that they are the normals the
+    // areas would have been computed with.
+    bool need_estimator = !areas_ || !normals_;
+    for (std::size_t i = 0; !need_estimator && i < cloud_size; ++i) {
+      const auto& np = (*normals_)[i];
+      const double len = Eigen::Vector3d(np.normal_x, np.normal_y, np.normal_z).norm();
+      need_estimator = pcl::isFinite((*input_)[i]) && !(std::isfinite(len) && len > 0.0);
     }
-    else {
+    if (need_estimator) {
       VoronoiAreaEstimation<PointInT, PointNT, PointVoronoiArea> estimator;
       estimator.setInputCloud(input_);
       if (normals_)
@@ -79,6 +92,8 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
       estimated_normals = estimator.getNormals();
       used_areas_ = areas;
     }
+    if (areas_)
+      used_areas_ = areas_;
 
     // Rows: the finite points (with a finite normal where one is needed).
     std::vector<int> rows;

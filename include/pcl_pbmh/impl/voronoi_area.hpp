@@ -131,6 +131,14 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::initCompute()
                 "select output rows).");
   if (input_->size() > static_cast<std::size_t>(INT_MAX / 2))
     return fail("Input cloud too large (more than INT_MAX / 2 points).");
+  for (const auto i : *indices_)
+    if (i < 0 || static_cast<std::size_t>(i) >= input_->size())
+      return fail("An index is outside the input cloud.");
+  // A search method restricted to indices would leave the other points out of every cell (the
+  // cells are a construction over the whole cloud): it is rebuilt over the whole input, as
+  // pcl::Feature does for a search method over another cloud.
+  if (tree_->getIndices() && !tree_->getIndices()->empty())
+    tree_->setInputCloud(input_);
   if (search_radius_ != 0.0 && !(std::isfinite(search_radius_) && search_radius_ > 0.0))
     return fail("The search radius must be a positive finite number.");
   if (search_radius_ == 0.0 && k_ < 3)
