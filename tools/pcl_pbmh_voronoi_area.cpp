@@ -199,9 +199,7 @@ main(int argc, char** argv)
     const auto& used = *est.getNormals();
     const char* names[3] = {"normal_x", "normal_y", "normal_z"};
     for (std::size_t i = 0; i < n; ++i) {
-      const auto& in = (*normals)[i];
-      const double len = Eigen::Vector3d(in.normal_x, in.normal_y, in.normal_z).norm();
-      if (std::isfinite(len) && len > 0.0)
+      if (isUsableNormal((*normals)[i]))
         continue; // used as given
       const float value[3] = {used[i].normal_x, used[i].normal_y, used[i].normal_z};
       for (int k = 0; k < 3; ++k) {

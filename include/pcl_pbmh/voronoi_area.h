@@ -232,6 +232,16 @@ invalidCellPolicyName(InvalidCellPolicy p)
   return "unknown";
 }
 
+/** \brief Whether a given normal can define a tangent plane: its length finite and non-zero (any
+ * length, any orientation). VoronoiAreaEstimation re-estimates the normals that are not. */
+template <typename NormalT>
+inline bool
+isUsableNormal(const NormalT& n)
+{
+  const double len = Eigen::Vector3d(n.normal_x, n.normal_y, n.normal_z).norm();
+  return std::isfinite(len) && len > 0.0;
+}
+
 /** \brief Largest duplicate tolerance VoronoiAreaEstimation accepts (relative to the median k-th
  * neighbour distance, see setDuplicateTolerance()). Merging is meant for near-duplicates, points
  * much closer than the sampling spacing; at tolerances near the spacing it merges neighbouring

@@ -69,11 +69,8 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
     // the same estimator (its normals, its areas left unused), so that they are the normals the
     // areas would have been computed with.
     bool need_estimator = !areas_ || !normals_;
-    for (std::size_t i = 0; !need_estimator && i < cloud_size; ++i) {
-      const auto& np = (*normals_)[i];
-      const double len = Eigen::Vector3d(np.normal_x, np.normal_y, np.normal_z).norm();
-      need_estimator = pcl::isFinite((*input_)[i]) && !(std::isfinite(len) && len > 0.0);
-    }
+    for (std::size_t i = 0; !need_estimator && i < cloud_size; ++i)
+      need_estimator = pcl::isFinite((*input_)[i]) && !isUsableNormal((*normals_)[i]);
     if (need_estimator) {
       VoronoiAreaEstimation<PointInT, PointNT, PointVoronoiArea> estimator;
       estimator.setInputCloud(input_);

@@ -206,9 +206,8 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computePoint(int i,
   if (normals_) {
     const auto& np = (*normals_)[i];
     const Eigen::Vector3d n(np.normal_x, np.normal_y, np.normal_z);
-    const double len = n.norm();
-    if (std::isfinite(len) && len > 0.0) {
-      normal = n / len;
+    if (isUsableNormal(np)) {
+      normal = n / n.norm();
       normal_fixed = true;
       res.curvature = std::numeric_limits<double>::quiet_NaN();
     }
