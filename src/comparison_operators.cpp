@@ -3,6 +3,7 @@
  */
 #include <pcl_pbmh/comparison_operators.h>
 #include <pcl_pbmh/delaunay_2d.h>
+#include <pcl_pbmh/process_memory.h>
 
 #include <pcl/console/print.h>
 
@@ -14,6 +15,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <vector>
 
 namespace pcl_pbmh {
@@ -79,6 +81,21 @@ struct RowChunk
   std::vector<double> vals;
 };
 
+/// False, with PCL_ERROR, if an operator of `nonzeros` stored entries cannot be allocated in the
+/// memory this process can get (checked before allocating: see processMemoryBytes()).
+bool
+operatorFitsInMemory(std::int64_t nonzeros, const char* caller)
+{
+  const std::string shortfall =
+      memoryShortfall((sizeof(int) + sizeof(double)) * static_cast<double>(nonzeros),
+                      std::string("[pcl_pbmh::") + caller + "] the operator's " + std::to_string(nonzeros) +
+                          " non-zeros",
+                      "use a smaller delta");
+  if (!shortfall.empty())
+    PCL_ERROR("%s\n", shortfall.c_str());
+  return shortfall.empty();
+}
+
 /// Concatenate per-chunk rows into a compressed sparse matrix of the given storage order. For a
 /// row-major result the arrays are used as they are; for a column-major result they must describe
 /// a symmetric matrix (row i == column i).
@@ -98,6 +115,8 @@ assemble(std::vector<RowChunk>& chunks, int n, int rows_per_chunk, Eigen::Sparse
               static_cast<long long>(offsets[n]));
     return false;
   }
+  if (!operatorFitsInMemory(offsets[n], caller))
+    return false;
   out.resize(n, n);
   out.resizeNonZeros(static_cast<Eigen::Index>(offsets[n]));
   for (int i = 0; i <= n; ++i)
@@ -278,6 +297,8 @@ buildGraphLaplacian(const RadiusGraph& graph, GraphLaplacianKind kind, unsigned 
               static_cast<long long>(offsets[n]));
     return emptyOperator();
   }
+  if (!operatorFitsInMemory(offsets[n], caller))
+    return emptyOperator();
 
   LaplaceOperator op;
   op.stiffness.resize(n, n);

@@ -2,6 +2,7 @@
  * pcl_pbmh: shift-invert Lanczos for S h = lambda M h (see generalized_eigensolver.h).
  */
 #include <pcl_pbmh/generalized_eigensolver.h>
+#include <pcl_pbmh/process_memory.h>
 
 #include "block_lanczos.h"
 #include "chunked_products.h"
@@ -20,7 +21,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <functional>
 #include <future>
 #include <limits>
@@ -32,7 +32,6 @@
 #include <vector>
 
 #include <omp.h>
-#include <unistd.h>
 
 namespace pcl_pbmh {
 namespace {
@@ -919,22 +918,8 @@ countConnectedComponents(const Eigen::SparseMatrix<double>& stiffness)
 std::size_t
 defaultMemoryLimitBytes()
 {
-  static const std::size_t limit = [] {
-    const long pages = ::sysconf(_SC_PHYS_PAGES);
-    const long page_size = ::sysconf(_SC_PAGE_SIZE);
-    double total = (pages > 0 && page_size > 0) ? static_cast<double>(pages) * static_cast<double>(page_size) : 0.0;
-    // sysconf reports the machine; a container may be allowed less. "max" (v2) does not parse:
-    // no cgroup limit. v1 reports "no limit" as a huge number, which the min ignores.
-    for (const char* file : {"/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"}) {
-      std::ifstream in(file);
-      double value = 0.0;
-      if (in >> value && value > 0.0 && (total == 0.0 || value < total))
-        total = value;
-    }
-    // 3/4: the estimate covers the solve only, not the cloud, the operator, or other processes.
-    return static_cast<std::size_t>(0.75 * total);
-  }();
-  return limit;
+  // 3/4: the estimate covers the solve only, not the cloud, the operator, or other processes.
+  return static_cast<std::size_t>(0.75 * static_cast<double>(processMemoryBytes()));
 }
 
 namespace {

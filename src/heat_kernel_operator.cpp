@@ -4,6 +4,7 @@
  * built with are chosen in heat_kernel_parameters.cpp.
  */
 #include <pcl_pbmh/heat_kernel_operator.h>
+#include <pcl_pbmh/process_memory.h>
 
 #include "heat_kernel_pair_kernel.h"
 #include "heat_kernel_pairs.h"
@@ -318,6 +319,13 @@ assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     throw std::length_error("assembleHeatKernelOperator: " + std::to_string(column_size[N]) +
                             " nonzeros exceed the 32-bit index range of the sparse matrix (use a smaller t or "
                             "fewer points)");
+  // The exact size is known now, before any of it is allocated: refuse what cannot fit rather than
+  // be killed by the OOM killer while writing it (an absurd explicit t couples every pair).
+  requireMemory((sizeof(int) + sizeof(double)) * static_cast<double>(column_size[N]) +
+                    sizeof(int) * static_cast<double>(N + 1),
+                "assembleHeatKernelOperator: the operator's " + std::to_string(column_size[N]) + " nonzeros (" +
+                    std::to_string(column_size[N] / std::max<Eigen::Index>(N, 1)) + " per row)",
+                "use a smaller t or delta");
 
   LaplaceOperator op;
   op.stiffness.resize(N, N);

@@ -2,6 +2,7 @@
  * pcl_pbmh: exact epsilon-ball graph on a uniform grid.
  */
 #include <pcl_pbmh/radius_graph.h>
+#include <pcl_pbmh/process_memory.h>
 
 #include "radius_rows.h"
 
@@ -572,6 +573,10 @@ buildRadiusGraph(const Eigen::Matrix3Xd& points, double radius, unsigned int num
   for (int i = 0; i < n; ++i)
     graph.offsets[i + 1] += graph.offsets[i];
   const std::int64_t total = graph.offsets[n];
+  requireMemory((sizeof(int) + sizeof(double)) * static_cast<double>(total),
+                "buildRadiusGraph: the graph's " + std::to_string(total) + " edges (" +
+                    std::to_string(total / std::max(n, 1)) + " per point)",
+                "use a smaller radius (the operators' delta)");
   graph.indices.resize(static_cast<std::size_t>(total));
   graph.squared_distances.resize(static_cast<std::size_t>(total));
 

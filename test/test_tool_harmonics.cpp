@@ -70,13 +70,14 @@ protected:
   }
 
   /// Run a tool with arguments; returns the exit code; stdout in out_, stderr in err_.
+  /// `shell_setup` runs first in the same shell (e.g. "ulimit -v 450000;").
   int
-  run(const std::string& tool, const std::string& args)
+  run(const std::string& tool, const std::string& args, const std::string& shell_setup = "")
   {
     const std::string out_file = (fs::path(dir_) / ".stdout.txt").string();
     const std::string err_file = (fs::path(dir_) / ".stderr.txt").string();
-    const std::string cmd = "'" + (fs::path(tool_dir_) / tool).string() + "' " + args + " > '" + out_file +
-                            "' 2> '" + err_file + "'";
+    const std::string cmd = shell_setup + "'" + (fs::path(tool_dir_) / tool).string() + "' " + args + " > '" +
+                            out_file + "' 2> '" + err_file + "'";
     const int status = std::system(cmd.c_str());
     out_ = readBytes(out_file);
     err_ = readBytes(err_file);
@@ -617,7 +618,7 @@ TEST_F(HarmonicsTools, HelpShowsDefaults)
   }
   run("pcl_pbmh_harmonics", "--help");
   EXPECT_NE(out_.find("[100]"), std::string::npos) << out_;
-  EXPECT_NE(out_.find("80% of physical memory"), std::string::npos);
+  EXPECT_NE(out_.find("80% of the memory this process can get"), std::string::npos) << out_;
 }
 
 // =================================================================================================
@@ -635,6 +636,32 @@ TEST_F(HarmonicsTools, LaplacianLocalHeatTimeIsReported)
   EXPECT_EQ(out_.find("local heat time"), std::string::npos) << out_;
   expectOneLineError(run("pcl_pbmh_laplacian", q("s.pcd") + " -local_t -t 0.01"));
   EXPECT_NE(err_.find("-local_t"), std::string::npos) << err_;
+}
+
+// An explicit t (or delta) far above the spacing couples almost every pair: N^2 / 2 nonzeros
+// here (10,000 points, normal-consistent pairs: one hemisphere each), ~0.6 GiB. With the process
+// limited to ~0.43 GiB (ulimit -v) the tool must refuse after counting, before allocating, and say
+// how much it needed; without the check Eigen's allocation would fail with a bare std::bad_alloc,
+// or, with memory to overcommit, the OOM killer would end the process without a word. Same for the
+// comparison operators' radius graph (all 10^8 pairs within delta = 10).
+TEST_F(HarmonicsTools, LaplacianRefusesAnOperatorLargerThanMemory)
+{
+  writeShape("s.pcd", pcl_pbmh::makeSphere(10000, pcl_pbmh::Sampling::kFibonacci), true);
+  expectOneLineError(run("pcl_pbmh_laplacian", q("s.pcd") + " -t 100 -stiffness " + q("S.mtx"), "ulimit -v 450000; "));
+  EXPECT_NE(err_.find("nonzeros (5"), std::string::npos) << err_; // ~5,000 per row
+  EXPECT_NE(err_.find("would take 0.6 GiB, more than the 0.4 GiB this process can get"), std::string::npos) << err_;
+  EXPECT_NE(err_.find("smaller t"), std::string::npos) << err_;
+  for (const char* op : {"kirchhoff", "belkin"}) {
+    SCOPED_TRACE(op);
+    expectOneLineError(run("pcl_pbmh_laplacian",
+                           q("s.pcd") + " -operator " + op + " -t 1 -delta 10 -stiffness " + q("S.mtx"),
+                           "ulimit -v 450000; "));
+    EXPECT_NE(err_.find("99990000 edges (9999 per point) would take 1.1 GiB"), std::string::npos) << err_;
+  }
+  EXPECT_EQ(entries(), (std::vector<std::string>{"s.pcd"}));
+  // The same operator within the memory: the check does not refuse what fits (t = 100 on 1,000).
+  writeShape("small.pcd", pcl_pbmh::makeSphere(1000, pcl_pbmh::Sampling::kFibonacci), true);
+  ASSERT_EQ(run("pcl_pbmh_laplacian", q("small.pcd") + " -t 100", "ulimit -v 450000; "), 0) << err_;
 }
 
 TEST_F(HarmonicsTools, LaplacianMatrixMarketFilesEqualTheOperator)

@@ -193,7 +193,7 @@ parseBasisChoice(int argc, char** argv, std::int64_t default_n, BasisChoice& c, 
     return false;
   if (!parseOperatorChoice(argc, argv, true, c.op, error))
     return false;
-  c.memory_gib = kDefaultMemoryFraction * physicalMemoryBytes() / kGiB;
+  c.memory_gib = kDefaultMemoryFraction * static_cast<double>(pcl_pbmh::processMemoryBytes()) / kGiB;
   return parseDouble(argc, argv, "-memory_limit", c.memory_gib, 0.0, 1e9, error) != ParseResult::kError;
 }
 

@@ -81,7 +81,7 @@ printHelp(const char* prog)
   print_info("]\n                      (belkin is not symmetric: it has no orthonormal basis)\n");
   printOperatorOptionsHelp();
   print_info("  -memory_limit GB    refuse an eigen solve estimated above GB GiB, 0 = no limit  [");
-  print_value("%.0f%% of physical memory", 100.0 * kDefaultMemoryFraction);
+  print_value("%.0f%% of the memory this process can get", 100.0 * kDefaultMemoryFraction);
   print_info("]\n  -ascii              write ASCII PCD  [binary compressed]\n");
   print_info("  -quiet              print errors only\n");
   print_info("  -h, --help          this help\n");
@@ -170,7 +170,7 @@ main(int argc, char** argv)
   OperatorChoice choice;
   if (!parseOperatorChoice(argc, argv, true, choice, error))
     return fail(error);
-  double memory_gb = kDefaultMemoryFraction * physicalMemoryBytes() / kGiB;
+  double memory_gb = kDefaultMemoryFraction * static_cast<double>(pcl_pbmh::processMemoryBytes()) / kGiB;
   if (parseDouble(argc, argv, "-memory_limit", memory_gb, 0.0, 1e9, error) == ParseResult::kError)
     return fail(error);
 

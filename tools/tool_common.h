@@ -27,6 +27,7 @@
 
 #include <pcl_pbmh/laplace_operator.h>
 #include <pcl_pbmh/point_laplacian.h>
+#include <pcl_pbmh/process_memory.h>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -1831,19 +1832,9 @@ loadCloudPoints(const std::string& path, pcl::PCLPointCloud2& cloud, Eigen::Matr
 
 /// 1 GiB in bytes (-memory_limit is given in GiB).
 constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
-/// Default of -memory_limit: this fraction of the physical memory.
+/// Default of -memory_limit: this fraction of the memory this process can get
+/// (pcl_pbmh::processMemoryBytes(): physical memory, cgroup limit or ulimit, whichever is lowest).
 constexpr double kDefaultMemoryFraction = 0.8;
-
-/** \brief Physical memory in bytes (0 if unknown). */
-inline double
-physicalMemoryBytes()
-{
-  const long pages = ::sysconf(_SC_PHYS_PAGES);
-  const long page_size = ::sysconf(_SC_PAGESIZE);
-  if (pages <= 0 || page_size <= 0)
-    return 0.0;
-  return static_cast<double>(pages) * static_cast<double>(page_size);
-}
 
 /** \brief The operator a tool builds, as given on its command line. */
 struct OperatorChoice

@@ -48,7 +48,8 @@ namespace pcl_pbmh {
  * \param[in] symmetrize return -(L + L^T)/2 instead of -L
  * \param[in] num_threads OpenMP threads, 0 = all cores; the result does not depend on it
  * \return the operator; on invalid input (sizes that disagree, t or radius not positive finite,
- *         malformed graph, more than 2^31 - 1 non-zeros) PCL_ERROR and an operator with size() 0
+ *         malformed graph, more than 2^31 - 1 non-zeros, or more than processMemoryBytes() for
+ *         them) PCL_ERROR and an operator with size() 0
  */
 LaplaceOperator
 buildBelkinOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals, const RadiusGraph& graph,
@@ -81,7 +82,8 @@ enum class GraphLaplacianKind {
  * \param[in] kind which Laplacian
  * \param[in] num_threads OpenMP threads, 0 = all cores; the result does not depend on it
  * \return the operator with parameters.type set, parameters.delta = graph.radius, t = 0; on a
- *         malformed or non-symmetric graph PCL_ERROR and an operator with size() 0
+ *         malformed or non-symmetric graph, or one whose operator does not fit in
+ *         processMemoryBytes(), PCL_ERROR and an operator with size() 0
  */
 LaplaceOperator
 buildGraphLaplacian(const RadiusGraph& graph, GraphLaplacianKind kind, unsigned int num_threads = 0);

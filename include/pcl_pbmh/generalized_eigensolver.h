@@ -6,6 +6,8 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 
+#include <pcl_pbmh/process_memory.h>
+
 #include <cstddef>
 #include <string>
 
@@ -47,11 +49,10 @@ enum class EigenMethod {
 };
 
 /** \brief Default of EigenSolverOptions::memory_limit_bytes: 3/4 of the memory this process can
- *  get, i.e. of the physical memory (sysconf) or of the memory cgroup's limit if that is lower
- *  (containers; cgroup v2 memory.max, else v1 memory.limit_in_bytes). Computed once per process.
- *  0 (no limit) if neither can be read. Why a default at all: Linux overcommits, so a solve that
- *  cannot fit is not refused by malloc but killed by the OOM killer (SIGKILL, no message) once it
- *  touches the pages; refusing up front gives a message with the estimate instead. */
+ *  get (processMemoryBytes(): physical memory, cgroup limit or ulimit, whichever is lowest), 0 (no
+ *  limit) if none can be read. Why a default at all: Linux overcommits, so a solve that cannot fit
+ *  is not refused by malloc but killed by the OOM killer (SIGKILL, no message) once it touches the
+ *  pages; refusing up front gives a message with the estimate instead. */
 std::size_t
 defaultMemoryLimitBytes();
 

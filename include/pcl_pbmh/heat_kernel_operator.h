@@ -181,6 +181,9 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
  *            grid cells (counting the nonzeros of every row: 0 to 0.5; filling them: 0.5 to 1), on
  *            the calling thread, ending with 1 (see ProgressCallback); the result does not depend on it
  * \return the operator; S is bitwise symmetric with exact zero row sums up to round-off
+ * \throws std::length_error before allocating S if its nonzeros exceed 2^31 - 1 (Eigen's int
+ *         index) or its 12 bytes per nonzero exceed processMemoryBytes() (an explicit t or delta far
+ *         above the spacing couples almost every pair: N^2 nonzeros)
  */
 LaplaceOperator
 assembleHeatKernelOperator(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& normals,

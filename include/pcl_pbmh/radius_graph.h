@@ -57,6 +57,8 @@ struct RadiusGraph
  * \param[in] radius ball radius, > 0, in input units
  * \param[in] num_threads 0 = all cores
  * \throws std::invalid_argument if radius is not a positive finite number
+ * \throws std::length_error before allocating the edges if their 12 bytes each exceed
+ *         processMemoryBytes() (a radius far above the spacing: up to N^2 edges)
  */
 RadiusGraph
 buildRadiusGraph(const Eigen::Matrix3Xd& points, double radius, unsigned int num_threads = 0);
