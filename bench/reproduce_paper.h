@@ -825,22 +825,25 @@ runConvergence(const Config& config, Report& report)
     if (!ok[s] || sizes[s] < 2000)
       continue;
     for (int l = 2; l <= bands; ++l)
-      if (l * (l + 1.0) * heat_time[s] <= 0.1 &&
-          !(error[s][l - 1][2] < error[s][l - 1][0] && error[s][l - 1][2] < error[s][l - 1][1])) {
+      if (!(error[s][l - 1][2] < error[s][l - 1][0] && error[s][l - 1][2] < error[s][l - 1][1])) {
         helps = false;
         worst += " n=" + std::to_string(sizes[s]) + "/l=" + std::to_string(l);
       }
+    // The l = 1 band has no O(t) bias in raw; the extrapolation of the corrected values must not
+    // add one. What it adds is second order: with mu = 2 + O(t^2), lambda_c(t) = mu + mu^2 t / 2 +
+    // mu^3 t^2 / 3 + ... gives 2 lambda_c(t) - lambda_c(2t) = 2 - (16/3) t^2 + ..., a relative
+    // -(8/3) t^2 (plus the raw value's own t^2 term): bounded by 4 t^2.
     const double difference = std::abs(error[s][0][2] - error[s][0][0]);
-    const double bound = heat_time[s] * heat_time[s];
+    const double bound = 4.0 * heat_time[s] * heat_time[s];
     tie = tie && difference <= bound;
     char text[96];
     std::snprintf(text, sizeof(text), " n=%d: %.1e <= %.1e", sizes[s], difference, bound);
     band1 += text;
   }
-  report.check("convergence", "bands 2-5 with lambda t <= 0.1: extrapolated error < raw and < corrected, n >= 2000",
+  report.check("convergence", "bands 2-5: extrapolated error < raw and < corrected at every n >= 2000",
                helps, "%s",
                helps ? "all" : worst.c_str());
-  report.check("convergence", "band 1: |extrapolated - raw error| <= t^2 at every n >= 2000 (no O(t) bias at l = 1)",
+  report.check("convergence", "band 1: |extrapolated - raw error| <= 4 t^2 at every n >= 2000 (no O(t) bias at l = 1)",
                tie, "%s", band1.c_str());
   for (std::size_t s = 0; s < sizes.size(); ++s) {
     if (sizes[s] != 8000 || !ok[s])

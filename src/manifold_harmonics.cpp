@@ -16,8 +16,9 @@
 namespace pcl_pbmh {
 namespace {
 
-/// 2 mu(t) - mu(2t) with mu(2t) the Rayleigh quotients of the eigenvectors on the operator
-/// re-assembled at 2t (see harmonic_basis.h). Returns false when it cannot be computed.
+/// 2 lambda_c(mu(t), t) - lambda_c(mu(2t), 2t), lambda_c the flat-space correction and mu(2t) the
+/// Rayleigh quotients of the eigenvectors on the operator re-assembled at 2t (see harmonic_basis.h).
+/// Returns false when it cannot be computed at all.
 bool
 extrapolateEigenvalues(const LaplaceOperator& op, const HarmonicBasis& basis, const EigenSolverOptions& solver,
                        Eigen::VectorXd& extrapolated)
@@ -41,9 +42,20 @@ extrapolateEigenvalues(const LaplaceOperator& op, const HarmonicBasis& basis, co
   const Eigen::VectorXd rayleigh = detail::heatKernelQuadraticForms(op.points, op.normals, op.sheet_noise, op.mass,
                                                                     op.heat_time_scale, wide, coupling,
                                                                     basis.vectors, 0, progress); // h^T M h = 1
+  // Richardson on the corrected values, not on the raw ones: the flat-space map
+  // mu = (1 - e^(-lambda t)) / t is far from linear in t once lambda t is not small (2 mu(t) -
+  // mu(2t) is 6 % low at lambda t = 0.5, 19 % at 1.1), and lambda_c inverts it exactly, so what is
+  // left to extrapolate is the curvature part, which is linear in t. Where that leaves no value
+  // (the 2t kernel no longer resolves the basis: mu(2t) 2t >= 1), or a negative one (the
+  // first-order model does not hold: the eigenvector changes too much between t and 2t), the
+  // corrected value is reported instead of a clamped or made-up one.
+  const double t = op.parameters.t;
   extrapolated.resize(basis.size());
-  for (Eigen::Index i = 0; i < basis.size(); ++i)
-    extrapolated(i) = std::max(0.0, 2.0 * basis.eigenvalues(i) - rayleigh(i));
+  for (Eigen::Index i = 0; i < basis.size(); ++i) {
+    const double at_t = correctHeatKernelEigenvalue(basis.eigenvalues(i), t);
+    const double value = 2.0 * at_t - correctHeatKernelEigenvalue(rayleigh(i), 2.0 * t);
+    extrapolated(i) = std::isfinite(value) && value >= 0.0 ? value : at_t;
+  }
   // Exact zero eigenvalues (constants per component) stay exactly zero.
   for (Eigen::Index i = 0; i < std::min<Eigen::Index>(basis.component_count, basis.size()); ++i)
     extrapolated(i) = basis.eigenvalues(i) == 0.0 ? 0.0 : extrapolated(i);

@@ -36,17 +36,19 @@ eigenvalueEstimateName(EigenvalueEstimate e);
  * O(t) bias of the operator (NaN where mu t >= 1, i.e. beyond what the kernel resolves).
  * For operators without a heat time (graph Laplacians) corrected == raw.
  *
- * Extrapolated eigenvalues: the heat-kernel operator's eigenvalues carry an O(t) bias with a flat
- * part (removed by the correction above) and a curvature part (on the unit sphere
- * mu = lambda (1 - (lambda - 2) t / 2) + O(t^2), so the flat correction leaves +t lambda). Both are
- * linear in t, so lambda_0 = 2 mu(t) - mu(2t) removes them whatever the surface; mu(2t) is the
- * Rayleigh quotient h^T S_2t h of each eigenvector with the operator re-assembled at 2t, which is
- * accurate to second order. Measured on the unit sphere (docs/OPERATOR.md, docs/RESULTS.md) it is
- * the closest of the three estimates on four of five test clouds over bands 1-3 and on bands 2-5
- * wherever lambda t <= 0.1; on band 1 it ties with raw (the sphere's l = 1 band has no O(t) bias),
- * and on random 16,000 points the corrected values were closer. It is what tools report by default. NaN when not computed
- * (non-heat-kernel operators or not enough memory for the 2t operator): then reportedEigenvalues()
- * falls back to the corrected values.
+ * Extrapolated eigenvalues: the heat-kernel operator's eigenvalues carry a bias with a flat part
+ * (inverted exactly by the correction above) and a curvature part (on the unit sphere
+ * mu = lambda (1 - (lambda - 2) t / 2) + O(t^2), so the flat correction leaves +t lambda), which is
+ * linear in t. So lambda_0 = 2 lambda_c(t) - lambda_c(2t), with lambda_c(2t) the correction at 2t
+ * of the Rayleigh quotient h^T S_2t h of each eigenvector on the operator re-assembled at 2t
+ * (accurate to second order), removes both whatever the surface and however large lambda t is.
+ * Where lambda_c(2t) is undefined (mu(2t) 2t >= 1) or the result is negative, the entry is the
+ * corrected value. Until 2026-12-20 the extrapolation was 2 mu(t) - mu(2t) on the raw values, which
+ * is as good where lambda t <= 0.1 but falls behind above (-19 % at lambda t = 1.1 on a 1,000-point
+ * sphere, where this one is within 1.2 %: docs/OPERATOR.md "Extrapolation of the corrected
+ * values"). It is what tools report by default. NaN when not computed (non-heat-kernel operators
+ * or not enough memory for the 2t operator): then reportedEigenvalues() falls back to the
+ * corrected values.
  */
 struct HarmonicBasis
 {
