@@ -796,6 +796,7 @@ TEST_F(RenderTool, BadInputFailsWithOneLineAndLeavesTheOutputUntouched)
   expectFailure(in + " " + o + " -field h1 -views 7", "-views");
   expectFailure(in + " " + o + " -field h1 -views two", "-views");
   expectFailure(in + " " + o + " -field h1 -map rainbow", "-map");
+  expectFailure(in + " " + o + " -field h1 -ascii", "-ascii"); // the PCD tools' switch: no meaning here
   expectFailure(in + " " + o + " -field h1 -range 1,1", "-range");
   expectFailure(in + " " + o + " -field h1 -percentile 40", "-percentile");
   expectFailure(in + " " + o + " -field h1 -feild h1", "unknown option -feild");

@@ -576,6 +576,42 @@ TEST_F(HarmonicsTools, OptionsBeyondTheComputedBasisFailBeforeAnyWork)
   EXPECT_FALSE(fs::exists(file("o.pcd")));
 }
 
+// PCL's point types hold x, y, z as float. Double coordinates beyond float's range are refused
+// with a one-line reason (they became inf, "no finite point", or subnormal, inf eigenvector
+// fields), and a cloud far from the origin, where float's quantum is a sizeable part of the point
+// spacing, gets a warning (1,000-point unit sphere: h = 0.112; at |p| = 1e5 the quantum is 0.0078,
+// 7 % of h; at 1e3 it is 6e-5, 0.05 %).
+TEST_F(HarmonicsTools, DoubleCoordinatesOutsideFloatAreRefusedAndCoarseOnesWarned)
+{
+  const pcl_pbmh::ShapeSample sphere = pcl_pbmh::makeSphere(1000, pcl_pbmh::Sampling::kFibonacci);
+  const auto write = [&](const std::string& name, double offset, double scale) {
+    std::ofstream out(file(name));
+    out << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nWIDTH "
+        << sphere.cloud.size() << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << sphere.cloud.size()
+        << "\nDATA ascii\n";
+    out.precision(17);
+    for (const auto& p : sphere.cloud)
+      out << p.x * scale + offset << ' ' << p.y * scale - offset << ' ' << p.z * scale + offset << '\n';
+  };
+  write("huge.pcd", 0.0, 1e40);
+  write("tiny.pcd", 0.0, 1e-40);
+  write("far.pcd", 1e5, 1.0);
+  write("near.pcd", 1e3, 1.0);
+  for (const char* name : {"huge.pcd", "tiny.pcd"}) {
+    SCOPED_TRACE(name);
+    expectOneLineError(run("pcl_pbmh_harmonics", q(name) + " " + q("o.pcd") + " -n 4"));
+    EXPECT_NE(err_.find("outside the range of float"), std::string::npos) << err_;
+    EXPECT_NE(err_.find("rescale the cloud"), std::string::npos) << err_;
+  }
+  EXPECT_FALSE(fs::exists(file("o.pcd")));
+  ASSERT_EQ(run("pcl_pbmh_harmonics", q("far.pcd") + " " + q("o.pcd") + " -n 4"), 0) << err_;
+  EXPECT_NE(err_.find("are held as float (PCL's point types), to 0.00781, 7 % of the point spacing"),
+            std::string::npos)
+      << err_;
+  ASSERT_EQ(run("pcl_pbmh_harmonics", q("near.pcd") + " " + q("o.pcd") + " -n 4"), 0) << err_;
+  EXPECT_EQ(err_.find("held as float"), std::string::npos) << err_;
+}
+
 TEST_F(HarmonicsTools, SparseCloudsWarnThatTheKernelWidthMatters)
 {
   // 300 random points on the unit sphere: lambda_1 = 1.89 raw and 2.39 extrapolated against the

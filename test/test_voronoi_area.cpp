@@ -973,6 +973,12 @@ TEST_F(VoronoiAreaTool, FailuresAreOneLineAndNonZero)
   EXPECT_NE(bad_k.status, 0);
   const ToolRun typo = runTool(path("in.pcd") + " " + path("out.pcd") + " -kk 5");
   EXPECT_NE(typo.status, 0);
+  // -radius replaces the k-neighbour start: a -k beside it would be ignored, so it is refused.
+  const ToolRun both = runTool(path("in.pcd") + " " + path("out.pcd") + " -radius 0.3 -k 20");
+  EXPECT_NE(both.status, 0);
+  EXPECT_NE(both.output.find("-k and -radius exclude each other"), std::string::npos) << both.output;
+  EXPECT_FALSE(std::filesystem::exists(path("out.pcd")));
+  EXPECT_EQ(runTool(path("in.pcd") + " " + path("out.pcd") + " -radius 0.3 -quiet").status, 0);
   const ToolRun help = runTool("-h");
   EXPECT_EQ(help.status, 0);
   EXPECT_NE(help.output.find("-policy"), std::string::npos);

@@ -66,7 +66,7 @@ printHelp(const char* prog)
   print_info("]\n  -fields K|all       how many of them to write as fields h0 .. h(K-1)  [");
   print_value("%lld", static_cast<long long>(kDefaultFields));
   print_info(", or n if smaller]\n");
-  print_info("  -eigenvalues FILE   write the eigenvalues: one line per basis, ascending (basis order),\n"
+  print_info("  -eigenvalues FILE   write the eigenvalues: one line per basis in basis order (ascending raw value),\n"
              "                      columns: reported raw corrected extrapolated (1 / squared input\n"
              "                      units, 17 digits, 'nan' where not computed), after a '#' line\n"
              "                      naming the columns  [not written]\n");
@@ -286,7 +286,10 @@ main(int argc, char** argv)
     print_value("%zu", finite_count);
     print_info(")  bases ");
     print_value("%lld", static_cast<long long>(nb));
-    print_info("  fields h0..h%lld\n", static_cast<long long>(k) - 1);
+    if (k > 0)
+      print_info("  fields h0..h%lld\n", static_cast<long long>(k) - 1);
+    else
+      print_info("  fields none\n");
     if (!load_mode)
       print_info("normals %s\n", used_input_normals ? "from the input" : "estimated (PCA)");
     print_info("operator ");

@@ -40,8 +40,9 @@ printHelp(const char* prog)
   print_info("Discrete Laplace-Beltrami operator of a point cloud, L = -M^-1 S, as Matrix Market files.\n\n");
   print_info("Usage: %s IN.pcd [options]\n\n", prog);
   print_info("Rows and columns are the finite points of the cloud, in cloud order (non-finite points\n"
-             "have no row). Sign convention: S is positive semidefinite (S 1 = 0), L approximates the\n"
-             "analytic Laplacian (L z = -2 z on the unit sphere), S h = lambda M h has lambda >= 0.\n\n");
+             "have no row). Sign convention: L approximates the analytic Laplacian (L z = -2 z on the unit\n"
+             "sphere); for pbmhb, kirchhoff and tutte S is positive semidefinite with S 1 = 0, so\n"
+             "S h = lambda M h has lambda >= 0 (not so for graph, belkin, belkin_sym: see TOOLS.md).\n\n");
   print_info("Options (default in brackets):\n");
   print_info("  -stiffness S.mtx    write S: 'coordinate real symmetric' (lower triangle) for symmetric\n"
              "                      operators, 'coordinate real general' otherwise, 17 digits  [not written]\n");

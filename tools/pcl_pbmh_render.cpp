@@ -311,6 +311,8 @@ main(int argc, char** argv)
   std::string error;
   if (!tools::checkOptions(argc, argv, value_options, {"-no_legend"}, error))
     die(error);
+  if (common.ascii) // a common switch of the PCD-writing tools; accepting it here would ignore it
+    die("option -ascii: pcl_pbmh_render writes a PNG, not a PCD");
   const std::vector<std::string> files = tools::positionalArguments(argc, argv, value_options);
   if (files.size() != 2 || !tools::hasPcdExtension(files[0]) || !endsWithIgnoringCase(files[1], ".png"))
     die("usage: pcl_pbmh_render IN.pcd OUT.png -field NAME [-views K] [-size WxH] (see -h)");

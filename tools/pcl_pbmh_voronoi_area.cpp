@@ -54,7 +54,7 @@ printHelp(const char* prog)
   print_value("%lld", static_cast<long long>(d.k));
   print_info("]\n  -max_k M           largest neighbourhood certification may grow to  [");
   print_value("%lld", static_cast<long long>(d.max_k));
-  print_info("]\n  -radius R          start with a ball of radius R instead of k neighbours  [");
+  print_info("]\n  -radius R          start with a ball of radius R instead of k neighbours (not with -k)  [");
   print_value("off");
   print_info("]\n  -policy P          area of invalid cells: mean_of_valid (the paper), clip_to_disc,\n"
              "                     close_at_site  [");
@@ -125,6 +125,9 @@ main(int argc, char** argv)
   else
     return fail("option -projection: '" + o.projection +
                 "' is not one of orthogonal, distance_preserving");
+  if (o.radius > 0.0 && pcl::console::find_argument(argc, argv, "-k") >= 0)
+    return fail("options -k and -radius exclude each other (-radius starts from a ball instead of k "
+                "neighbours)");
   if (o.radius == 0.0 && o.max_k < o.k)
     return fail("option -k: " + std::to_string(o.k) + " is more than -max_k " + std::to_string(o.max_k) +
                 " (the largest neighbourhood; raise -max_k too)");

@@ -580,6 +580,32 @@ toMatrix3Xd(const pcl::PCLPointCloud2& cloud, Eigen::Matrix3Xd& points, std::str
   return true;
 }
 
+namespace detail {
+
+/** \brief One coordinate as PCL's point types store it (float). A finite value outside float's
+ *  normal range would become inf or lose its digits (subnormal) without a word, so it is refused:
+ *  the cloud must be rescaled first (eigenvalues scale exactly as 1/s^2). */
+inline bool
+coordinateToFloat(double v, std::size_t point, float& out, std::string& error)
+{
+  const double a = std::abs(v);
+  if (std::isfinite(v) && (a > static_cast<double>(std::numeric_limits<float>::max()) ||
+                           (a != 0.0 && a < static_cast<double>(std::numeric_limits<float>::min())))) {
+    char text[200];
+    std::snprintf(text, sizeof(text),
+                  "coordinate %.6g of point %zu is outside the range of float (%.3g to %.3g in magnitude), "
+                  "which PCL's point types use: rescale the cloud",
+                  v, point, static_cast<double>(std::numeric_limits<float>::min()),
+                  static_cast<double>(std::numeric_limits<float>::max()));
+    error = text;
+    return false;
+  }
+  out = static_cast<float>(v);
+  return true;
+}
+
+} // namespace detail
+
 /** \brief Convert to pcl::PointCloud<pcl::PointXYZ>, whatever the stored type of x, y, z
  *  (pcl::fromPCLPointCloud2 silently leaves fields of another type unset, e.g. double x). */
 inline bool
@@ -593,9 +619,10 @@ toPointXYZ(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointXYZ>& out
   bool dense = true;
   for (Eigen::Index i = 0; i < p.cols(); ++i) {
     pcl::PointXYZ& q = out[static_cast<std::size_t>(i)];
-    q.x = static_cast<float>(p(0, i));
-    q.y = static_cast<float>(p(1, i));
-    q.z = static_cast<float>(p(2, i));
+    const std::size_t at = static_cast<std::size_t>(i);
+    if (!detail::coordinateToFloat(p(0, i), at, q.x, error) || !detail::coordinateToFloat(p(1, i), at, q.y, error) ||
+        !detail::coordinateToFloat(p(2, i), at, q.z, error))
+      return false;
     dense = dense && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
   }
   out.width = cloud.width;
@@ -629,9 +656,9 @@ toPointNormal(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointNormal
   bool dense = true;
   for (std::size_t i = 0; i < c[0].size(); ++i) {
     pcl::PointNormal& q = out[i];
-    q.x = static_cast<float>(c[0][i]);
-    q.y = static_cast<float>(c[1][i]);
-    q.z = static_cast<float>(c[2][i]);
+    if (!detail::coordinateToFloat(c[0][i], i, q.x, error) || !detail::coordinateToFloat(c[1][i], i, q.y, error) ||
+        !detail::coordinateToFloat(c[2][i], i, q.z, error))
+      return false;
     q.normal_x = static_cast<float>(c[3][i]);
     q.normal_y = static_cast<float>(c[4][i]);
     q.normal_z = static_cast<float>(c[5][i]);
@@ -1998,6 +2025,29 @@ buildOperatorWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
 
 } // namespace detail
 
+/** \brief Warn when float coordinates are too coarse for the sampling: PCL's point types hold x, y,
+ *  z as float, whose spacing at |p| is about |p| 2^-23, so a cloud far from the origin (a scan in
+ *  georeferenced coordinates) is quantised to a grid that may be comparable to the point spacing
+ *  h. Measured on a 1,000-point unit sphere moved away from the origin: lambda_1 off by 7.6e-5 at a
+ *  quantum of 0.9 % of h (|p| = 1e4), 7e-4 at 7 % (1e5), 3.7 % at 56 % (1e6); warned from 5 %.
+ *  \param[in] points 3 x N, input units, as the operator got them (NaN columns ignored)
+ *  \param[in] spacing h, input units */
+inline void
+warnIfCoordinatesAreCoarse(const Eigen::Matrix3Xd& points, double spacing)
+{
+  double largest = 0.0;
+  for (Eigen::Index i = 0; i < points.cols(); ++i)
+    if (points.col(i).allFinite())
+      largest = std::max(largest, points.col(i).cwiseAbs().maxCoeff());
+  const float stored = static_cast<float>(largest);
+  const double quantum = static_cast<double>(std::nextafter(stored, std::numeric_limits<float>::infinity()) - stored);
+  if (spacing > 0.0 && quantum > 0.05 * spacing)
+    pcl::console::print_warn("Warning: coordinates up to %.6g are held as float (PCL's point types), to %.3g, "
+                             "%.0f %% of the point spacing h = %.3g; eigenvalue errors grow with it (a unit sphere: "
+                             "0.07 %% at 7 %%, 3.7 %% at 56 %%): subtract the centroid before storing the cloud\n",
+                             largest, quantum, 100.0 * quantum / spacing, spacing);
+}
+
 /** \brief Build the operator of a loaded cloud with PointLaplacian: the input's normals define the
  *  tangent planes when it has normal_x/y/z (unless c.estimate_normals), else PCA normals are
  *  estimated. Prints progress lines of the areas and the assembly while they run (Progress,
@@ -2027,6 +2077,8 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
   }
   if (!ok)
     return false;
+  if (!quiet)
+    warnIfCoordinatesAreCoarse(out.op.points, out.op.parameters.spacing);
   printStage(quiet, "areas (kNN, normals, cells)", out.seconds[0]);
   printStage(quiet, "parameters", out.seconds[1]);
   printStage(quiet, "assembly", out.seconds[2]);

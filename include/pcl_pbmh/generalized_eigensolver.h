@@ -23,7 +23,8 @@ enum class Factorization {
 enum class EigenMethod {
   /// Thick-restart block Lanczos (our own, src/block_lanczos.cpp): solves with a block of
   /// right-hand sides at once, which reads the factor once per block (BLAS 3) instead of once per
-  /// vector. Default: several times faster on large clouds (docs/BENCHMARKS.md).
+  /// vector: several times faster than kSpectraLanczos on large clouds (docs/BENCHMARKS.md). What
+  /// kAutomatic runs on problems without a coarse start.
   kBlockLanczos,
   /// Spectra::SymGEigsShiftSolver: restarted single-vector Lanczos, one solve per vector.
   kSpectraLanczos,
@@ -142,8 +143,9 @@ struct EigenSolverResult
  * problem: sigma = -0.01 * (mean diagonal of S / mean mass) / N, a small fraction of the typical
  * lowest eigenvalue, far from 0 (a shift of exactly 0 makes the singular S "factorise" and
  * returns silently wrong pairs). S - sigma M is then positive definite, so a Cholesky
- * factorisation applies. The iteration is options.method: our block Lanczos (default; blocks of
- * right-hand sides per solve) or Spectra::SymGEigsShiftSolver; both stop when every wanted Ritz
+ * factorisation applies. The iteration is options.method (default kAutomatic: the LOBPCG below or
+ * the block Lanczos, see EigenMethod): our block Lanczos (blocks of right-hand sides per solve) or
+ * Spectra::SymGEigsShiftSolver; both stop when every wanted Ritz
  * pair's residual is below options.tolerance times its Ritz value. n larger than band_size is
  * computed band by band: later bands deflate the converged vectors (M-orthogonal projection),
  * reusing the same factorisation. EigenMethod::kPreconditionedLobpcg factorises a sparsified

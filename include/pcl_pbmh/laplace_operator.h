@@ -32,7 +32,7 @@ parseOperatorType(const std::string& name, OperatorType& type);
 
 /** \brief How t and delta of a heat-kernel operator were obtained. */
 enum class ParameterRule {
-  kAutomatic,       ///< t from the cloud's own kernel-moment test (see heat_kernel_parameters.h)
+  kAutomatic,       ///< t from the cloud's own kernel-moment test (see heat_kernel_operator.h)
   kRelativeToSpacing, ///< t = factor * h^2 set by the user
   kExplicit,        ///< t and delta set in input units by the user
   kPaper,           ///< the paper's t(eps) = eps^(1/(2+xi)) (not scale invariant; reproduction only)

@@ -22,7 +22,8 @@ enum class CellStatus : std::int32_t {
   kSlim = 2,         ///< closed but degenerate cell (needle-like, e.g. collinear neighbours)
   kUncertified = 3,  ///< closed cell, but the neighbourhood limit was reached before certification
   kIsolated = 4,     ///< no usable neighbour at all (single point, or all others coincide with it)
-  kNonFinite = 5,    ///< the point itself (or its normal) is NaN / Inf: outputs are NaN
+  kNonFinite = 5,    ///< the point itself is NaN / Inf: outputs are NaN (a NaN or zero normal at a finite
+                     ///< point is re-estimated, see VoronoiAreaEstimation)
 };
 
 /** \brief Number of CellStatus values (for status histograms). */
