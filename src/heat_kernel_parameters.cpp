@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <map>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -90,6 +91,31 @@ spacingFromAreas(const Eigen::VectorXd& areas)
     if (std::isfinite(areas(i)) && areas(i) > 0.0)
       a.push_back(areas(i));
   return std::sqrt(median(a));
+}
+
+double
+spacingFromAreas(const Eigen::VectorXd& areas, const Eigen::VectorXi& multiplicity)
+{
+  if (multiplicity.size() != areas.size())
+    throw std::invalid_argument("spacingFromAreas: " + std::to_string(multiplicity.size()) + " multiplicities for " +
+                                std::to_string(areas.size()) + " areas");
+  if ((multiplicity.array() <= 1).all())
+    return spacingFromAreas(areas);
+  // Site areas, grouped by multiplicity m: the m members of a site carry the same area / m, so in
+  // the sorted site areas of one m each site appears m times in a row; every m-th is one per site.
+  std::map<int, std::vector<double>> by_multiplicity;
+  for (Eigen::Index i = 0; i < areas.size(); ++i)
+    if (std::isfinite(areas(i)) && areas(i) > 0.0) {
+      const int m = std::max(1, multiplicity(i));
+      by_multiplicity[m].push_back(areas(i) * m);
+    }
+  std::vector<double> sites;
+  for (auto& [m, values] : by_multiplicity) {
+    std::sort(values.begin(), values.end());
+    for (std::size_t k = 0; k < values.size(); k += static_cast<std::size_t>(m))
+      sites.push_back(values[k]);
+  }
+  return std::sqrt(median(sites));
 }
 
 Eigen::VectorXd

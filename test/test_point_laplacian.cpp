@@ -210,6 +210,39 @@ TEST(PointLaplacian, AutomaticRuleAdaptsToSampling)
   EXPECT_TRUE(quasi.getHeatTimeSelection().converged);
 }
 
+// A cloud whose every point is stored three times (three identical scans merged): the copies
+// share one cell (area / 3 each), so the spacing, t and delta must be those of the cloud stored
+// once, not h / sqrt(3) and t / 3, and the spectrum the same (the copies move together). Before
+// the spacing counted sites, lambda_1 came out 2.4 % low at five copies.
+TEST(PointLaplacian, ExactDuplicatesOfEveryPointKeepTheSpacingAndTheSpectrum)
+{
+  const pcl::PointCloud<pcl::PointXYZ>::Ptr once = positions(makeSphere(1000, Sampling::kFibonacci));
+  pcl::PointCloud<pcl::PointXYZ>::Ptr thrice(new pcl::PointCloud<pcl::PointXYZ>);
+  for (int copy = 0; copy < 3; ++copy)
+    for (const auto& p : *once)
+      thrice->push_back(p);
+  PointLaplacian<pcl::PointXYZ> a, b;
+  const LaplaceOperator single = defaultOperator(once, &a);
+  const LaplaceOperator merged = defaultOperator(thrice, &b);
+  ASSERT_EQ(merged.size(), 3000);
+  // Not bit for bit: the PCA normals see a third as many distinct neighbours among their k, which
+  // tilts the tangent planes and so the cells slightly (measured: h and t 2e-6, lambda 1.3e-5).
+  EXPECT_NEAR(merged.parameters.spacing, single.parameters.spacing, 1e-4 * single.parameters.spacing);
+  EXPECT_NEAR(merged.parameters.t, single.parameters.t, 1e-4 * single.parameters.t);
+  EXPECT_NEAR(merged.parameters.delta, single.parameters.delta, 1e-4 * single.parameters.delta);
+  const Eigen::VectorXd l1 = smallestEigenvalues(single, 4), l3 = smallestEigenvalues(merged, 4);
+  for (int i = 1; i < 4; ++i)
+    EXPECT_NEAR(l3(i), l1(i), 1e-4 * l1(i)) << i;
+  // The site rule itself: multiplicity 1 everywhere is the plain median bit for bit; a site of m
+  // copies (area / m each) counts once with its whole area.
+  const Eigen::VectorXd areas = (Eigen::VectorXd(6) << 1.0, 4.0, 9.0, 16.0, 2.0, 2.0).finished();
+  EXPECT_EQ(spacingFromAreas(areas, Eigen::VectorXi::Ones(6)), spacingFromAreas(areas));
+  // sites 1, 4, 9, 16 and one of two copies with area 2 each (site area 4): median of
+  // {1, 4, 4, 9, 16} = 4, h = 2 (the plain median of the six would be sqrt(3)).
+  EXPECT_DOUBLE_EQ(spacingFromAreas(areas, (Eigen::VectorXi(6) << 1, 1, 1, 1, 2, 2).finished()), 2.0);
+  EXPECT_THROW(spacingFromAreas(areas, Eigen::VectorXi::Ones(5)), std::invalid_argument);
+}
+
 // Non-finite points sampled by the automatic rule do not vote (they have no kernel): a quarter of
 // the samples NaN must not turn a cloud that passes at the first rung into one that never passes
 // (as voting them with error 1 did). A spacing that is not positive is an error, not a search

@@ -99,11 +99,11 @@ checkBasisMatchesCloud(const HarmonicBasis& basis, const std::string& basis_path
  * \param[out] stats the solver's statistics (seconds, shift, ...)
  * \param[out] error one-line reason, "cannot compute the basis: ..." */
 /// Change of the first non-zero eigenvalue from the operator's kernel (raw, t) to the estimate
-/// at t -> 0 (extrapolated, from t and 2t) above which a warning is printed. Measured: on spheres
-/// this change tracks the extrapolated value's own error once it is large (random 300 points:
-/// +26 % change, +20 % error; random 600: +8 % / +7.5 %; Fibonacci 150: +17 % / +15 %), while
-/// resolved clouds stay near 1 % (random 1,000: 0.06 %; Fibonacci 300: 1.3 %; random torus
-/// 2,000: -2.5 %; the demo Eight: -1.4 %).
+/// at t -> 0 (extrapolated, from t and 2t) above which a warning is printed. Measured (2026-12-20,
+/// the extrapolation of the corrected values): on spheres this change tracks the extrapolated
+/// value's own error once it is large (random 300 points: +36 % change, +29 % error; random 600:
+/// +9 % / +8.3 %; Fibonacci 150: +21 % / +19 %), while resolved clouds stay within ~2.6 % (random
+/// 1,000: -0.3 %; Fibonacci 300: +1.0 %; random torus 2,000: -2.6 %; the demo Eight: -1.4 %).
 constexpr double kKernelWidthWarning = 0.05;
 
 /** \brief Warn (unless quiet) when the eigenvalues depend strongly on the kernel width: the cloud

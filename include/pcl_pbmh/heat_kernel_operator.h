@@ -114,6 +114,16 @@ struct HeatTimeSelection
 double
 spacingFromAreas(const Eigen::VectorXd& areas);
 
+/** \brief The same over distinct sites: m coinciding points share one cell (VoronoiAreaEstimation
+ *  gives each area / m and multiplicity m), so the site's cell area is area * m and the site counts
+ *  once in the median. Without this a cloud stored twice over (two identical scans merged) would
+ *  get h / sqrt(2) and so t / 2 (measured: every point x5, lambda_1 -2.4 %; x10, -5 %). With every
+ *  multiplicity 1 it equals spacingFromAreas(areas) bit for bit.
+ *  \param[in] areas N cell areas (non-finite or non-positive entries are skipped)
+ *  \param[in] multiplicity N counts >= 1 (PointVoronoiArea::multiplicity) */
+double
+spacingFromAreas(const Eigen::VectorXd& areas, const Eigen::VectorXi& multiplicity);
+
 /** \brief Per-point heat-time factor rho_i (HeatKernelOptions::local_heat_time): the mean cell
  *  area of the `neighbours` nearest points of i (self included; every point tied with the last one
  *  is included too, so the result does not depend on the point order) divided by h^2. 1 on a

@@ -103,6 +103,7 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
       return fail("input cloud has no finite point");
     Eigen::Matrix3Xd points(3, N), normals(3, N);
     Eigen::VectorXd areas(N);
+    Eigen::VectorXi multiplicity(N);
     double max_radius = 0.0;
     for (Eigen::Index r = 0; r < N; ++r) {
       const int i = rows[r];
@@ -115,6 +116,7 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
       const double norm = n.norm();
       normals.col(r) = (std::isfinite(norm) && norm > 0.0) ? Eigen::Vector3d(n / norm) : Eigen::Vector3d::Zero();
       areas(r) = (*used_areas_)[i].area;
+      multiplicity(r) = (*used_areas_)[i].multiplicity;
       if (!(std::isfinite(areas(r)) && areas(r) > 0.0)) {
         std::ostringstream s;
         s << "point " << i << " has no positive cell area (" << areas(r) << ")";
@@ -136,7 +138,7 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
     // Stage 2: t and delta.
     start = Clock::now();
     OperatorParameters parameters;
-    const double h = spacingFromAreas(areas);
+    const double h = spacingFromAreas(areas, multiplicity); // distinct sites: duplicates do not shrink h
     if (!(h > 0.0) || !std::isfinite(h))
       return fail("cannot determine the sampling spacing (all areas zero?)");
     const Eigen::VectorXd sheet_noise =
