@@ -626,6 +626,34 @@ TEST_F(HarmonicsTools, SparseCloudsWarnThatTheKernelWidthMatters)
   EXPECT_TRUE(err_.empty()) << err_;
   ASSERT_EQ(run("pcl_pbmh_harmonics", q("dense.pcd") + " " + q("o.pcd") + " -n 6"), 0) << err_;
   EXPECT_EQ(err_.find("sparse for its curvature"), std::string::npos) << err_;
+  // The same change caused by the user's own wide kernel (t = 1 on the unit sphere, ~200 h^2:
+  // lambda_1 = 0.33) names the kernel, not the sampling.
+  ASSERT_EQ(run("pcl_pbmh_harmonics", q("dense.pcd") + " " + q("o.pcd") + " -n 6 -t 1"), 0) << err_;
+  EXPECT_NE(err_.find("the kernel is wide for the sampling"), std::string::npos) << err_;
+  EXPECT_EQ(err_.find("more points help"), std::string::npos) << err_;
+}
+
+// 2,000 exactly collinear points: no cell is a valid Voronoi cell, so the numbers printed describe
+// the substitute areas, not a surface; the tools that build an operator say so. A sphere does not
+// get the warning.
+TEST_F(HarmonicsTools, CloudsThatAreNoSurfaceAreWarned)
+{
+  {
+    std::ofstream out(file("line.pcd"));
+    out << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2000\nHEIGHT 1\n"
+           "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2000\nDATA ascii\n";
+    for (int i = 0; i < 2000; ++i)
+      out << i * 0.001 << " 0 0\n";
+  }
+  for (const char* tool : {"pcl_pbmh_harmonics", "pcl_pbmh_laplacian"}) {
+    SCOPED_TRACE(tool);
+    run(tool, q("line.pcd") + (std::string(tool) == "pcl_pbmh_harmonics" ? " " + q("o.pcd") + " -n 4" : ""));
+    EXPECT_NE(err_.find("of 2000 cells are not valid Voronoi cells"), std::string::npos) << err_;
+    EXPECT_NE(err_.find("does not look like a sampled surface"), std::string::npos) << err_;
+  }
+  writeShape("s.pcd", pcl_pbmh::makeSphere(1000, pcl_pbmh::Sampling::kFibonacci), false);
+  ASSERT_EQ(run("pcl_pbmh_laplacian", q("s.pcd")), 0) << err_;
+  EXPECT_EQ(err_.find("valid Voronoi cells"), std::string::npos) << err_;
 }
 
 TEST_F(HarmonicsTools, UnwritableDirectory)

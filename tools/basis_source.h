@@ -118,7 +118,18 @@ warnIfKernelWidthMatters(const HarmonicBasis& basis, bool quiet)
   if (!(raw > 0.0) || !std::isfinite(extrapolated))
     return;
   const double change = extrapolated / raw - 1.0;
-  if (std::abs(change) > kKernelWidthWarning)
+  if (!(std::abs(change) > kKernelWidthWarning))
+    return;
+  // The automatic rule never takes t above 4 h^2 (its largest candidate): a wider kernel is the
+  // user's explicit -t or -t_factor, and then it is the kernel, not the sampling, to change.
+  const double h = basis.parameters.spacing, t_over_h2 = h > 0.0 ? basis.parameters.t / (h * h) : 0.0;
+  if (t_over_h2 > 4.0)
+    pcl::console::print_warn("Warning: eigenvalue %lld changes by %+.0f %% between the kernel's t and t -> 0 "
+                             "(%.4g raw, %.4g extrapolated): the kernel is wide for the sampling (t = %.3g h^2, "
+                             "the automatic rule stays within 4 h^2), expect errors of that size (a smaller t "
+                             "helps)\n",
+                             static_cast<long long>(first), 100.0 * change, raw, extrapolated, t_over_h2);
+  else
     pcl::console::print_warn("Warning: eigenvalue %lld changes by %+.0f %% between the kernel's t and t -> 0 "
                              "(%.4g raw, %.4g extrapolated): the cloud is sparse for its curvature, expect "
                              "errors of that size (more points help)\n",

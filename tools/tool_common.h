@@ -2048,6 +2048,28 @@ warnIfCoordinatesAreCoarse(const Eigen::Matrix3Xd& points, double spacing)
                              largest, quantum, 100.0 * quantum / spacing, spacing);
 }
 
+/** \brief Warn when most finite points got no valid Voronoi cell (open, slim, uncertified or
+ *  isolated): their areas are substitutes (InvalidCellPolicy), so the operator, and anything
+ *  computed from it, describes the substitutes more than the cloud. A surface has invalid cells
+ *  only at its boundary and in defects; most of them invalid means it is not sampled as a surface
+ *  (collinear or planar-degenerate points, or far too few neighbours). */
+inline void
+warnIfMostCellsAreInvalid(const std::array<std::size_t, kCellStatusCount>& status)
+{
+  std::size_t finite = 0, invalid = 0;
+  for (int s = 0; s < kCellStatusCount; ++s) {
+    if (s == static_cast<int>(CellStatus::kNonFinite))
+      continue;
+    finite += status[s];
+    invalid += s == static_cast<int>(CellStatus::kValid) ? 0 : status[s];
+  }
+  if (finite > 0 && 2 * invalid > finite)
+    pcl::console::print_warn("Warning: %zu of %zu cells are not valid Voronoi cells (open, slim, uncertified or "
+                             "isolated): the cloud does not look like a sampled surface (collinear points, or too "
+                             "few neighbours), and results built on it are not meaningful\n",
+                             invalid, finite);
+}
+
 /** \brief Build the operator of a loaded cloud with PointLaplacian: the input's normals define the
  *  tangent planes when it has normal_x/y/z (unless c.estimate_normals), else PCA normals are
  *  estimated. Prints progress lines of the areas and the assembly while they run (Progress,
@@ -2077,8 +2099,10 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
   }
   if (!ok)
     return false;
-  if (!quiet)
+  if (!quiet) {
     warnIfCoordinatesAreCoarse(out.op.points, out.op.parameters.spacing);
+    warnIfMostCellsAreInvalid(out.status);
+  }
   printStage(quiet, "areas (kNN, normals, cells)", out.seconds[0]);
   printStage(quiet, "parameters", out.seconds[1]);
   printStage(quiet, "assembly", out.seconds[2]);
