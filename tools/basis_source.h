@@ -123,17 +123,18 @@ warnIfKernelWidthMatters(const HarmonicBasis& basis, bool quiet)
   // The automatic rule never takes t above 4 h^2 (its largest candidate): a wider kernel is the
   // user's explicit -t or -t_factor, and then it is the kernel, not the sampling, to change.
   const double h = basis.parameters.spacing, t_over_h2 = h > 0.0 ? basis.parameters.t / (h * h) : 0.0;
+  char cause[160];
   if (t_over_h2 > 4.0)
-    pcl::console::print_warn("Warning: eigenvalue %lld changes by %+.0f %% between the kernel's t and t -> 0 "
-                             "(%.4g raw, %.4g extrapolated): the kernel is wide for the sampling (t = %.3g h^2, "
-                             "the automatic rule stays within 4 h^2), expect errors of that size (a smaller t "
-                             "helps)\n",
-                             static_cast<long long>(first), 100.0 * change, raw, extrapolated, t_over_h2);
+    std::snprintf(cause, sizeof(cause),
+                  "the kernel is wide for the sampling (t = %.3g h^2, the automatic rule stays within 4 h^2), "
+                  "expect errors of that size (a smaller t helps)",
+                  t_over_h2);
   else
-    pcl::console::print_warn("Warning: eigenvalue %lld changes by %+.0f %% between the kernel's t and t -> 0 "
-                             "(%.4g raw, %.4g extrapolated): the cloud is sparse for its curvature, expect "
-                             "errors of that size (more points help)\n",
-                             static_cast<long long>(first), 100.0 * change, raw, extrapolated);
+    std::snprintf(cause, sizeof(cause), "the cloud is sparse for its curvature, expect errors of that size (more "
+                                        "points help)");
+  pcl::console::print_warn("Warning: eigenvalue %lld changes by %+.0f %% between the kernel's t and t -> 0 "
+                           "(%.4g raw, %.4g extrapolated): %s\n",
+                           static_cast<long long>(first), 100.0 * change, raw, extrapolated, cause);
 }
 
 inline bool
@@ -204,7 +205,7 @@ parseBasisChoice(int argc, char** argv, std::int64_t default_n, BasisChoice& c, 
     return false;
   if (!parseOperatorChoice(argc, argv, true, c.op, error))
     return false;
-  c.memory_gib = kDefaultMemoryFraction * static_cast<double>(pcl_pbmh::processMemoryBytes()) / kGiB;
+  c.memory_gib = defaultMemoryLimitGiB();
   return parseDouble(argc, argv, "-memory_limit", c.memory_gib, 0.0, 1e9, error) != ParseResult::kError;
 }
 

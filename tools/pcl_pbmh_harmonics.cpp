@@ -170,7 +170,7 @@ main(int argc, char** argv)
   OperatorChoice choice;
   if (!parseOperatorChoice(argc, argv, true, choice, error))
     return fail(error);
-  double memory_gb = kDefaultMemoryFraction * static_cast<double>(pcl_pbmh::processMemoryBytes()) / kGiB;
+  double memory_gb = defaultMemoryLimitGiB();
   if (parseDouble(argc, argv, "-memory_limit", memory_gb, 0.0, 1e9, error) == ParseResult::kError)
     return fail(error);
 

@@ -1863,6 +1863,13 @@ constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
 /// (pcl_pbmh::processMemoryBytes(): physical memory, cgroup limit or ulimit, whichever is lowest).
 constexpr double kDefaultMemoryFraction = 0.8;
 
+/** \brief The default of -memory_limit, in GiB: kDefaultMemoryFraction of processMemoryBytes(). */
+inline double
+defaultMemoryLimitGiB()
+{
+  return kDefaultMemoryFraction * static_cast<double>(pcl_pbmh::processMemoryBytes()) / kGiB;
+}
+
 /** \brief The operator a tool builds, as given on its command line. */
 struct OperatorChoice
 {
