@@ -300,9 +300,7 @@ main(int argc, char** argv)
       print_info("nonzeros per row ");
       print_value("%.1f\n", static_cast<double>(op.stiffness.nonZeros()) / static_cast<double>(op.size()));
       printLocalHeatTime(op.heat_time_scale);
-      std::size_t invalid = 0;
-      for (int s = 1; s < kCellStatusCount; ++s)
-        invalid += s == static_cast<int>(CellStatus::kNonFinite) ? 0 : status[s];
+      const std::size_t invalid = invalidCellCount(status);
       if (invalid > 0)
         print_info("cells not valid (open, slim, uncertified, isolated) %zu\n", invalid);
       if (p.rule == ParameterRule::kAutomatic && !selection.converged)

@@ -604,6 +604,15 @@ coordinateToFloat(double v, std::size_t point, float& out, std::string& error)
   return true;
 }
 
+/** \brief x, y, z of point `point` into q (any PCL point type), each through coordinateToFloat. */
+template <typename PointT>
+inline bool
+setCoordinates(double x, double y, double z, std::size_t point, PointT& q, std::string& error)
+{
+  return coordinateToFloat(x, point, q.x, error) && coordinateToFloat(y, point, q.y, error) &&
+         coordinateToFloat(z, point, q.z, error);
+}
+
 } // namespace detail
 
 /** \brief Convert to pcl::PointCloud<pcl::PointXYZ>, whatever the stored type of x, y, z
@@ -619,9 +628,7 @@ toPointXYZ(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointXYZ>& out
   bool dense = true;
   for (Eigen::Index i = 0; i < p.cols(); ++i) {
     pcl::PointXYZ& q = out[static_cast<std::size_t>(i)];
-    const std::size_t at = static_cast<std::size_t>(i);
-    if (!detail::coordinateToFloat(p(0, i), at, q.x, error) || !detail::coordinateToFloat(p(1, i), at, q.y, error) ||
-        !detail::coordinateToFloat(p(2, i), at, q.z, error))
+    if (!detail::setCoordinates(p(0, i), p(1, i), p(2, i), static_cast<std::size_t>(i), q, error))
       return false;
     dense = dense && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
   }
@@ -656,8 +663,7 @@ toPointNormal(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointNormal
   bool dense = true;
   for (std::size_t i = 0; i < c[0].size(); ++i) {
     pcl::PointNormal& q = out[i];
-    if (!detail::coordinateToFloat(c[0][i], i, q.x, error) || !detail::coordinateToFloat(c[1][i], i, q.y, error) ||
-        !detail::coordinateToFloat(c[2][i], i, q.z, error))
+    if (!detail::setCoordinates(c[0][i], c[1][i], c[2][i], i, q, error))
       return false;
     q.normal_x = static_cast<float>(c[3][i]);
     q.normal_y = static_cast<float>(c[4][i]);
@@ -2055,6 +2061,18 @@ warnIfCoordinatesAreCoarse(const Eigen::Matrix3Xd& points, double spacing)
                              largest, quantum, 100.0 * quantum / spacing, spacing);
 }
 
+/** \brief Number of finite points without a valid Voronoi cell (open, slim, uncertified or
+ *  isolated), from the area estimation's status counts. */
+inline std::size_t
+invalidCellCount(const std::array<std::size_t, kCellStatusCount>& status)
+{
+  std::size_t invalid = 0;
+  for (int s = 0; s < kCellStatusCount; ++s)
+    if (s != static_cast<int>(CellStatus::kValid) && s != static_cast<int>(CellStatus::kNonFinite))
+      invalid += status[s];
+  return invalid;
+}
+
 /** \brief Warn when most finite points got no valid Voronoi cell (open, slim, uncertified or
  *  isolated): their areas are substitutes (InvalidCellPolicy), so the operator, and anything
  *  computed from it, describes the substitutes more than the cloud. A surface has invalid cells
@@ -2063,13 +2081,8 @@ warnIfCoordinatesAreCoarse(const Eigen::Matrix3Xd& points, double spacing)
 inline void
 warnIfMostCellsAreInvalid(const std::array<std::size_t, kCellStatusCount>& status)
 {
-  std::size_t finite = 0, invalid = 0;
-  for (int s = 0; s < kCellStatusCount; ++s) {
-    if (s == static_cast<int>(CellStatus::kNonFinite))
-      continue;
-    finite += status[s];
-    invalid += s == static_cast<int>(CellStatus::kValid) ? 0 : status[s];
-  }
+  const std::size_t invalid = invalidCellCount(status);
+  const std::size_t finite = status[static_cast<int>(CellStatus::kValid)] + invalid;
   if (finite > 0 && 2 * invalid > finite)
     pcl::console::print_warn("Warning: %zu of %zu cells are not valid Voronoi cells (open, slim, uncertified or "
                              "isolated): the cloud does not look like a sampled surface (collinear points, or too "
