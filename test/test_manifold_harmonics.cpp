@@ -3,6 +3,7 @@
  * basis files and solver failure behaviour.
  */
 #include "support/pipeline.h"
+#include "support/scratch_directory.h"
 
 #include <pcl_pbmh/generalized_eigensolver.h>
 #include <pcl_pbmh/spectral_transform.h>
@@ -190,7 +191,8 @@ TEST(ManifoldHarmonics, BasisFileRoundTripAndCorruption)
 {
   const Cloud::Ptr cloud = positions(makeSphere(800, Sampling::kFibonacci));
   const HarmonicBasis basis = defaultBasis(cloud, 10);
-  const std::string path = "test_basis_roundtrip.pbmh";
+  const ScratchDirectory dir("basis_roundtrip");
+  const std::string path = dir.file("basis.pbmh");
   std::string error;
   ASSERT_TRUE(saveHarmonicBasis(path, basis, error)) << error;
   HarmonicBasis loaded;
@@ -218,7 +220,7 @@ TEST(ManifoldHarmonics, BasisFileRoundTripAndCorruption)
   EXPECT_NE(error.find("truncated"), std::string::npos) << error;
   std::ofstream(path + ".junk", std::ios::binary) << "not a basis";
   EXPECT_FALSE(loadHarmonicBasis(path + ".junk", loaded, error));
-  EXPECT_FALSE(loadHarmonicBasis("does/not/exist.pbmh", loaded, error));
+  EXPECT_FALSE(loadHarmonicBasis(dir.file("does/not/exist.pbmh"), loaded, error));
   EXPECT_EQ(loaded.vectors, basis.vectors) << "a failed load leaves the target untouched";
 }
 
@@ -229,8 +231,8 @@ TEST(ManifoldHarmonics, BasisFileThroughLinksAndFifos)
   namespace fs = std::filesystem;
   const Cloud::Ptr cloud = positions(makeSphere(400, Sampling::kFibonacci));
   const HarmonicBasis basis = defaultBasis(cloud, 4);
-  const fs::path dir = fs::temp_directory_path() / ("pbmh_basis_links_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const ScratchDirectory scratch("basis_links");
+  const fs::path dir = scratch.path();
   std::string error;
   std::ostringstream direct;
   ASSERT_TRUE(writeHarmonicBasis(direct, basis, error)) << error;
@@ -257,15 +259,14 @@ TEST(ManifoldHarmonics, BasisFileThroughLinksAndFifos)
   EXPECT_TRUE(saved) << error;
   EXPECT_EQ(received, direct.str());
   EXPECT_TRUE(fs::is_fifo(dir / "fifo"));
-  std::error_code ec;
-  fs::remove_all(dir, ec);
 }
 
 TEST(ManifoldHarmonics, WhatCannotBeLoadedIsNotSavedAndSizesAreChecked)
 {
   const Cloud::Ptr cloud = positions(makeSphere(300, Sampling::kFibonacci));
   const HarmonicBasis basis = defaultBasis(cloud, 4);
-  const std::string path = "test_basis_unloadable.pbmh";
+  const ScratchDirectory dir("basis_unloadable");
+  const std::string path = dir.file("basis.pbmh");
   std::string error;
   ASSERT_TRUE(saveHarmonicBasis(path, basis, error)) << error;
   std::ifstream before_in(path, std::ios::binary);

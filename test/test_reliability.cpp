@@ -7,6 +7,7 @@
  * Clouds are generated in code. Sizes are small on purpose (the suite also runs under ASan+UBSan).
  */
 #include "support/pipeline.h"
+#include "support/scratch_directory.h"
 
 #include "../tools/tool_common.h"
 
@@ -438,8 +439,8 @@ TEST(Reliability, FarFromTheOrigin)
 TEST(Reliability, PcdFilesOnTheHarmonicsPath)
 {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::temp_directory_path() / ("pbmh_reliability_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const ScratchDirectory scratch("reliability");
+  const fs::path dir = scratch.path();
   const Cloud::Ptr cloud = positions(makeSphere(200, Sampling::kFibonacci));
   const std::string good = (dir / "good.pcd").string();
   ASSERT_EQ(pcl::io::savePCDFileBinary(good, *cloud), 0);
@@ -477,7 +478,6 @@ TEST(Reliability, PcdFilesOnTheHarmonicsPath)
   ASSERT_TRUE(tools::toPointXYZ(c2, *loaded, error)) << error;
   const Outcome o = harmonics(loaded, 4);
   EXPECT_TRUE(o.ok) << o.error;
-  fs::remove_all(dir);
 }
 
 // Saving a basis where it cannot be written fails with a reason and leaves nothing behind
@@ -487,8 +487,8 @@ TEST(Reliability, BasisOutputPathThatCannotBeWritten)
 {
   namespace fs = std::filesystem;
   const HarmonicBasis basis = defaultBasis(positions(makeSphere(200, Sampling::kFibonacci)), 4);
-  const fs::path dir = fs::temp_directory_path() / ("pbmh_reliability_out_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const ScratchDirectory scratch("reliability_out");
+  const fs::path dir = scratch.path();
   const std::string file = (dir / "a_file").string();
   std::ofstream(file) << "x";
   for (const std::string& path :
@@ -498,13 +498,7 @@ TEST(Reliability, BasisOutputPathThatCannotBeWritten)
     EXPECT_FALSE(error.empty()) << path;
     EXPECT_EQ(error.find('\n'), std::string::npos) << error;
   }
-  std::size_t entries = 0;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    (void)e;
-    ++entries;
-  }
-  EXPECT_EQ(entries, 1u) << "no temporary left behind";
-  fs::remove_all(dir);
+  EXPECT_EQ(scratch.entries(), std::vector<std::string>{"a_file"}) << "no temporary left behind";
 }
 
 // ---- memory guard ----

@@ -11,6 +11,8 @@
  *  - positive fields get the sequential map (both of its ends appear), NaN values are grey;
  *  - bad input or arguments exit non-zero with one "Error:" line and leave the output untouched.
  */
+#include "support/scratch_directory.h"
+
 #include <pcl_pbmh/colormap.h>
 
 #include <pcl/PCLPointCloud2.h>
@@ -29,6 +31,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <memory>
 #include <random>
 #include <set>
 #include <sstream>
@@ -466,10 +469,8 @@ protected:
       GTEST_SKIP() << "PCL_PBMH_TOOL_DIR is not set (run through ctest)";
     tool_ = (fs::path(tool_dir) / "pcl_pbmh_render").string();
     ASSERT_EQ(::access(tool_.c_str(), X_OK), 0) << tool_ << " is not an executable";
-    std::random_device rd;
-    dir_ = fs::temp_directory_path() /
-           ("pcl_pbmh_render_test_" + std::to_string(::getpid()) + "_" + std::to_string(rd()));
-    fs::create_directories(dir_);
+    scratch_ = std::make_unique<pcl_pbmh::test::ScratchDirectory>("render_test");
+    dir_ = scratch_->path();
 
     // Unit sphere, Fibonacci lattice of 2000 points; h1 = z is a degree-1 harmonic.
     const int n = 2000;
@@ -490,15 +491,6 @@ protected:
     }
     sphere_ = dir_ / "sphere.pcd";
     writeCloud(sphere_, xyz, {h1, minus_h1, zero, positive, holes});
-  }
-
-  void
-  TearDown() override
-  {
-    if (!dir_.empty()) {
-      std::error_code ec;
-      fs::remove_all(dir_, ec);
-    }
   }
 
   /// Run the tool with arguments `args` (already quoted), optionally under xvfb-run. Under
@@ -585,7 +577,8 @@ protected:
   }
 
   std::string tool_;
-  fs::path dir_;
+  std::unique_ptr<pcl_pbmh::test::ScratchDirectory> scratch_;
+  fs::path dir_; // scratch_'s path
   fs::path sphere_;
 };
 

@@ -3,6 +3,7 @@
  * Every file used here is generated in a fresh temporary directory.
  */
 #include "../tools/tool_common.h"
+#include "support/scratch_directory.h"
 
 #include <gtest/gtest.h>
 
@@ -23,47 +24,7 @@ using namespace pcl_pbmh::tools;
 
 namespace {
 
-/// A fresh, empty directory per test, removed afterwards.
-class TempDir
-{
-public:
-  TempDir()
-  {
-    std::string tmpl = (fs::temp_directory_path() / "pbmh_tool_common_XXXXXX").string();
-    std::vector<char> buf(tmpl.begin(), tmpl.end());
-    buf.push_back('\0');
-    path_ = ::mkdtemp(buf.data());
-  }
-  ~TempDir()
-  {
-    std::error_code ec;
-    fs::permissions(path_, fs::perms::owner_all, fs::perm_options::add, ec);
-    fs::remove_all(path_, ec);
-  }
-  std::string
-  file(const std::string& name) const
-  {
-    return (fs::path(path_) / name).string();
-  }
-  const std::string&
-  path() const
-  {
-    return path_;
-  }
-  /// Names of all entries (including hidden ones), sorted.
-  std::vector<std::string>
-  entries() const
-  {
-    std::vector<std::string> out;
-    for (const auto& e : fs::directory_iterator(path_))
-      out.push_back(e.path().filename().string());
-    std::sort(out.begin(), out.end());
-    return out;
-  }
-
-private:
-  std::string path_;
-};
+using pcl_pbmh::test::ScratchDirectory;
 
 pcl::PointCloud<pcl::PointXYZ>
 smallCloud(std::size_t n)
@@ -94,7 +55,7 @@ readBytes(const std::string& path)
 
 TEST(ToolCommonLoad, RoundTripAllFormats)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   const auto cloud = smallCloud(50);
   pcl::io::savePCDFileASCII(dir.file("a.pcd"), cloud);
   pcl::io::savePCDFileBinary(dir.file("b.pcd"), cloud);
@@ -116,7 +77,7 @@ TEST(ToolCommonLoad, RoundTripAllFormats)
 
 TEST(ToolCommonLoad, MissingFileAndDirectory)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   pcl::PCLPointCloud2 c2;
   std::string error;
   EXPECT_FALSE(loadCloud(dir.file("nope.pcd"), c2, error));
@@ -128,7 +89,7 @@ TEST(ToolCommonLoad, MissingFileAndDirectory)
 
 TEST(ToolCommonLoad, EmptyAndGarbageFiles)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   writeBytes(dir.file("empty.pcd"), "");
   std::mt19937_64 rng(7);
   std::string garbage;
@@ -149,7 +110,7 @@ TEST(ToolCommonLoad, TruncatedFilesEveryLength)
 {
   // Cut each format at many lengths (inside the header, inside the data): never a crash, never a
   // success with fewer points than the header promised.
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   const auto cloud = smallCloud(200);
   pcl::io::savePCDFileASCII(dir.file("a.pcd"), cloud);
   pcl::io::savePCDFileBinary(dir.file("b.pcd"), cloud);
@@ -183,7 +144,7 @@ TEST(ToolCommonLoad, TruncatedFilesEveryLength)
 
 TEST(ToolCommonLoad, BinaryCorruptCompressedSizes)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   pcl::io::savePCDFileBinaryCompressed(dir.file("c.pcd"), smallCloud(100));
   std::string bytes = readBytes(dir.file("c.pcd"));
   const std::size_t data = bytes.find("DATA binary_compressed\n");
@@ -215,7 +176,7 @@ TEST(ToolCommonLoad, BinaryCorruptCompressedSizes)
 
 TEST(ToolCommonLoad, HugePointCountInHeader)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   writeBytes(dir.file("h.pcd"),
              "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
              "WIDTH 4000000000\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 4000000000\nDATA binary\n"
@@ -247,7 +208,7 @@ TEST(ToolCommonLoad, HugePointCountInHeader)
 
 TEST(ToolCommonLoad, NoXyzAndEmptyCloud)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   pcl::PointCloud<pcl::Normal> normals;
   normals.push_back(pcl::Normal(0, 0, 1));
   pcl::io::savePCDFileBinary(dir.file("n.pcd"), normals);
@@ -265,7 +226,7 @@ TEST(ToolCommonLoad, NoXyzAndEmptyCloud)
 
 TEST(ToolCommonLoad, AsciiWithTooFewLines)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   writeBytes(dir.file("s.pcd"),
              "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
              "WIDTH 5\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 5\nDATA ascii\n"
@@ -279,7 +240,7 @@ TEST(ToolCommonLoad, AsciiValuesAreCheckedAgainstTheirTypes)
 {
   // PCL's reader takes "abc" for 0, "1.5.6" for 1.5, wraps 399 in a U1 field to 143 and ignores
   // lines beyond POINTS: each is refused here, with the line and value named.
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   const std::string header = "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z label\nSIZE 4 4 4 1\nTYPE F F F U\n"
                              "COUNT 1 1 1 1\nWIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n";
   const std::vector<std::pair<std::string, std::string>> bad = {
@@ -318,7 +279,7 @@ TEST(ToolCommonLoad, AsciiValuesAreCheckedAgainstTheirTypes)
 
 TEST(ToolCommonSave, ViewpointIsKeptFromInputToOutput)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   pcl::PointCloud<pcl::PointXYZ> cloud = smallCloud(20);
   cloud.sensor_origin_ = Eigen::Vector4f(1.0f, -2.0f, 3.5f, 0.0f);
   cloud.sensor_orientation_ = Eigen::Quaternionf(0.5f, 0.5f, -0.5f, 0.5f);
@@ -340,7 +301,7 @@ TEST(ToolCommonSave, ViewpointIsKeptFromInputToOutput)
 
 TEST(ToolCommonSave, LinksAreFollowedAndFifosWrittenThrough)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   const auto c2 = toCloud2(smallCloud(10));
   std::string error;
   // A symbolic link stays a link; the file it names is replaced, or created when it is missing.
@@ -383,7 +344,7 @@ TEST(ToolCommonSave, LinksAreFollowedAndFifosWrittenThrough)
 
 TEST(ToolCommonSave, AtomicSaveAndRoundTrip)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   const auto c2 = toCloud2(smallCloud(30));
   std::string error;
   ASSERT_TRUE(saveCloudAtomic(dir.file("out.pcd"), c2, false, "", error)) << error;
@@ -410,7 +371,7 @@ TEST(ToolCommonSave, AtomicSaveAndRoundTrip)
 
 TEST(ToolCommonSave, AsciiKeepsDoublePrecision)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   auto c2 = toCloud2(smallCloud(3));
   Eigen::MatrixXd v(3, 1);
   v << 0.1, 1.0 / 3.0, 2.718281828459045;
@@ -427,7 +388,7 @@ TEST(ToolCommonSave, AsciiKeepsDoublePrecision)
 
 TEST(ToolCommonSave, RefusesSameFileAsInput)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   const auto c2 = toCloud2(smallCloud(10));
   std::string error;
   ASSERT_TRUE(saveCloudAtomic(dir.file("in.pcd"), c2, false, "", error));
@@ -450,7 +411,7 @@ TEST(ToolCommonSave, RefusesSameFileAsInput)
 
 TEST(ToolCommonSave, UnwritableDestinations)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   const auto c2 = toCloud2(smallCloud(10));
   std::string error;
   EXPECT_FALSE(saveCloudAtomic(dir.file("missing_dir/out.pcd"), c2, false, "", error));
@@ -476,7 +437,7 @@ TEST(ToolCommonSave, UnwritableDestinations)
 
 TEST(ToolCommonSave, FailureLeavesExistingOutputIntact)
 {
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   std::string error;
   ASSERT_TRUE(writeFileAtomic(dir.file("values.txt"), [](std::ostream& os) { return bool(os << "old\n"); }, "",
                               error));
@@ -613,7 +574,7 @@ TEST(ToolCommonSave, OutputChecksBeforeWorkMatchTheWriter)
 {
   // checkOutputPath (called before any work) refuses what saveCloudAtomic would refuse, with the
   // same message.
-  TempDir dir;
+  const ScratchDirectory dir("tool_common");
   const auto c2 = toCloud2(smallCloud(3));
   writeBytes(dir.file("in.pcd"), "x");
   writeBytes(dir.file("plain"), "x");

@@ -3,6 +3,7 @@
  * the files it writes, and its failure paths.
  */
 #include "../tools/tool_common.h"
+#include "support/scratch_directory.h"
 
 #include <gtest/gtest.h>
 
@@ -11,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -34,17 +36,7 @@ protected:
     tool_ = (fs::path(dir) / "pcl_pbmh_generate").string();
     if (!fs::exists(tool_))
       GTEST_SKIP() << tool_ << " not built";
-    std::string tmpl = (fs::temp_directory_path() / "pbmh_generate_XXXXXX").string();
-    std::vector<char> buf(tmpl.begin(), tmpl.end());
-    buf.push_back('\0');
-    dir_ = ::mkdtemp(buf.data());
-  }
-  void
-  TearDown() override
-  {
-    std::error_code ec;
-    if (!dir_.empty())
-      fs::remove_all(dir_, ec);
+    scratch_ = std::make_unique<pcl_pbmh::test::ScratchDirectory>("generate");
   }
 
   /// Run the tool with arguments; returns the exit code, stderr in err_.
@@ -65,17 +57,13 @@ protected:
   std::string
   file(const std::string& name) const
   {
-    return (fs::path(dir_) / name).string();
+    return scratch_->file(name);
   }
 
   std::vector<std::string>
   entries() const
   {
-    std::vector<std::string> out;
-    for (const auto& e : fs::directory_iterator(dir_))
-      out.push_back(e.path().filename().string());
-    std::sort(out.begin(), out.end());
-    return out;
+    return scratch_->entries();
   }
 
   static std::string
@@ -101,7 +89,8 @@ protected:
     EXPECT_EQ(err_.find("Error"), start == std::string::npos ? 0 : start + 1) << err_;
   }
 
-  std::string tool_, dir_, err_;
+  std::string tool_, err_;
+  std::unique_ptr<pcl_pbmh::test::ScratchDirectory> scratch_;
 };
 
 } // namespace

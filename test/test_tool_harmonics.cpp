@@ -5,6 +5,7 @@
  * and the failure convention: exit code 1, one line "Error: ...", outputs untouched.
  */
 #include "../tools/tool_common.h"
+#include "support/scratch_directory.h"
 
 #include <gtest/gtest.h>
 
@@ -24,6 +25,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <string>
@@ -53,20 +55,7 @@ protected:
     for (const char* t : {"pcl_pbmh_harmonics", "pcl_pbmh_laplacian", "pcl_pbmh_filter", "pcl_pbmh_salient"})
       if (!fs::exists(fs::path(tool_dir_) / t))
         GTEST_SKIP() << t << " not built in " << tool_dir_;
-    std::string tmpl = (fs::temp_directory_path() / "pbmh_harmonics_tools_XXXXXX").string();
-    std::vector<char> buf(tmpl.begin(), tmpl.end());
-    buf.push_back('\0');
-    ASSERT_NE(::mkdtemp(buf.data()), nullptr);
-    dir_ = buf.data();
-  }
-  void
-  TearDown() override
-  {
-    std::error_code ec;
-    if (!dir_.empty()) {
-      fs::permissions(dir_, fs::perms::owner_all, fs::perm_options::add, ec);
-      fs::remove_all(dir_, ec);
-    }
+    scratch_ = std::make_unique<pcl_pbmh::test::ScratchDirectory>("harmonics_tools");
   }
 
   /// Run a tool with arguments; returns the exit code; stdout in out_, stderr in err_.
@@ -74,8 +63,8 @@ protected:
   int
   run(const std::string& tool, const std::string& args, const std::string& shell_setup = "")
   {
-    const std::string out_file = (fs::path(dir_) / ".stdout.txt").string();
-    const std::string err_file = (fs::path(dir_) / ".stderr.txt").string();
+    const std::string out_file = file(".stdout.txt");
+    const std::string err_file = file(".stderr.txt");
     const std::string cmd = shell_setup + "'" + (fs::path(tool_dir_) / tool).string() + "' " + args + " > '" +
                             out_file + "' 2> '" + err_file + "'";
     const int status = std::system(cmd.c_str());
@@ -89,7 +78,7 @@ protected:
   std::string
   file(const std::string& name) const
   {
-    return (fs::path(dir_) / name).string();
+    return scratch_->file(name);
   }
   /// Quoted path, for command lines.
   std::string
@@ -102,11 +91,7 @@ protected:
   std::vector<std::string>
   entries() const
   {
-    std::vector<std::string> out;
-    for (const auto& e : fs::directory_iterator(dir_))
-      out.push_back(e.path().filename().string());
-    std::sort(out.begin(), out.end());
-    return out;
+    return scratch_->entries();
   }
 
   static std::string
@@ -214,7 +199,8 @@ protected:
     }
   }
 
-  std::string tool_dir_, dir_, out_, err_;
+  std::string tool_dir_, out_, err_;
+  std::unique_ptr<pcl_pbmh::test::ScratchDirectory> scratch_;
 };
 
 /// |correlation| of f with its best least-squares fit a + b x + c y + d z.

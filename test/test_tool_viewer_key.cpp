@@ -8,6 +8,8 @@
  * handler 9, and Ctrl + the same keys to handlers 10..19. The reference below restates that rule
  * in C++ and the script must agree with it, on field lists and on files the tools wrote.
  */
+#include "support/scratch_directory.h"
+
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/io/pcd_io.h>
 
@@ -20,6 +22,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -68,15 +71,8 @@ protected:
     tool_dir_ = env("PCL_PBMH_TOOL_DIR");
     if (!fs::exists(fs::path(source_dir_) / "scripts" / "quickstart_demo.sh"))
       GTEST_SKIP() << "scripts/quickstart_demo.sh not found under " << source_dir_;
-    dir_ = fs::temp_directory_path() / ("pbmh_viewer_key_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-  }
-  void
-  TearDown() override
-  {
-    std::error_code ec;
-    if (!dir_.empty())
-      fs::remove_all(dir_, ec);
+    scratch_ = std::make_unique<pcl_pbmh::test::ScratchDirectory>("viewer_key");
+    dir_ = scratch_->path();
   }
 
   /// Run `snippet` in bash after sourcing the demo script; returns its exit code, stdout in out_.
@@ -115,7 +111,8 @@ protected:
   }
 
   std::string source_dir_, tool_dir_, out_;
-  fs::path dir_;
+  std::unique_ptr<pcl_pbmh::test::ScratchDirectory> scratch_;
+  fs::path dir_; // scratch_'s path
 };
 
 std::vector<std::string>

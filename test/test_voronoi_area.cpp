@@ -2,6 +2,8 @@
  * Tests of VoronoiAreaEstimation: analytic lattices and spheres, invariances, degenerate input.
  * All clouds are generated here (no data files).
  */
+#include "support/scratch_directory.h"
+
 #include <pcl_pbmh/voronoi_area.h>
 
 #include <pcl/common/transforms.h>
@@ -24,6 +26,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <memory>
 #include <string>
 #include <numeric>
 #include <random>
@@ -837,22 +840,16 @@ protected:
   {
     if (!std::filesystem::exists(toolPath()))
       GTEST_SKIP() << "tool not built: " << toolPath();
-    dir_ = std::filesystem::temp_directory_path() /
-           ("pcl_pbmh_voronoi_tool_" + std::to_string(::getpid()));
-    std::filesystem::create_directories(dir_);
-  }
-  void
-  TearDown() override
-  {
-    std::error_code ec;
-    std::filesystem::remove_all(dir_, ec);
+    scratch_ = std::make_unique<pcl_pbmh::test::ScratchDirectory>("voronoi_tool");
+    dir_ = scratch_->path();
   }
   std::string
   path(const std::string& name) const
   {
     return (dir_ / name).string();
   }
-  std::filesystem::path dir_;
+  std::unique_ptr<pcl_pbmh::test::ScratchDirectory> scratch_;
+  std::filesystem::path dir_; // scratch_'s path
 };
 
 TEST_F(VoronoiAreaTool, SphereWithEstimatedNormals)
