@@ -463,6 +463,13 @@ TEST(Reliability, PcdFilesOnTheHarmonicsPath)
       {write("truncated.pcd", bytes.substr(0, bytes.size() - 7)), "truncated"},
       {no_xyz, "no x, y, z fields"},
       {(dir / "missing.pcd").string(), "no such file"},
+      // a type letter or size PCD does not define: PCL reads it as datatype 0
+      {write("type_d.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE D F F\nCOUNT 1 1 1\nWIDTH 1\n"
+                           "HEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n"),
+       "field x has a TYPE and SIZE PCD does not define"},
+      {write("size_3.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 3 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\n"
+                           "HEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n"),
+       "field y has a TYPE and SIZE PCD does not define"},
   };
   for (const auto& [path, reason] : bad) {
     pcl::PCLPointCloud2 c2;

@@ -11,8 +11,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <sstream>
 #include <string>
@@ -608,6 +610,47 @@ TEST(ToolCommonFields, DoubleXyzConverted)
   pcl::PointCloud<pcl::PointXYZ> xyz;
   ASSERT_TRUE(toPointXYZ(c2, xyz, error));
   EXPECT_EQ(xyz[1].y, -2.0f);
+}
+
+TEST(ToolCommonFields, FloatOriginBringsFarCloudsNearZeroAndLeavesCentredOnesAlone)
+{
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  Eigen::Matrix3Xd box(3, 3); // a box of sides 3, 1, 0.5 around the origin, and a NaN point
+  box << -1.0, 2.0, nan, -0.5, 0.5, 0.0, 0.2, -0.3, 1.0;
+  EXPECT_EQ(floatOrigin(box), Eigen::Vector3d::Zero()) << "a box around the origin is left where it is";
+  Eigen::Matrix3Xd shifted = box;
+  shifted.row(0).array() += 0.9; // centre 1.4 < g / 2 = 2: still 0, results unchanged to the bit
+  EXPECT_EQ(floatOrigin(shifted), Eigen::Vector3d::Zero());
+
+  const Eigen::Vector3d offsets[] = {{6.5e5, -4.2e6, 312.25}, {-1.0e9, 3.0e7, -1e8}};
+  for (const Eigen::Vector3d& offset : offsets) {
+    Eigen::Matrix3Xd far = box;
+    far.colwise() += offset;
+    const Eigen::Vector3d origin = floatOrigin(far);
+    for (Eigen::Index i = 0; i < 2; ++i) // every finite point within 1.5 E (E = 3) of the origin
+      EXPECT_LE((far.col(i) - origin).cwiseAbs().maxCoeff(), 4.5) << offset.transpose();
+    for (int a = 0; a < 3; ++a) // a multiple of g = 4: the subtraction is exact
+      EXPECT_EQ(std::fmod(origin(a), 4.0), 0.0) << offset.transpose();
+  }
+  EXPECT_EQ(floatOrigin(Eigen::Matrix3Xd::Constant(3, 4, nan)), Eigen::Vector3d::Zero());
+  EXPECT_EQ(floatOrigin(Eigen::Matrix3Xd::Constant(3, 4, 7e6)), Eigen::Vector3d::Zero()) << "one position";
+  EXPECT_EQ(floatOrigin(Eigen::Matrix3Xd()), Eigen::Vector3d::Zero());
+
+  // toPointXYZ subtracts it in double: the float values are those of the cloud near the origin.
+  pcl::PCLPointCloud2 c2;
+  c2.width = 2;
+  c2.height = 1;
+  Eigen::MatrixXd v(2, 3);
+  v << 1e7 + 0.125, -2e7 + 0.375, 5.0, 1e7 - 0.25, -2e7, 6.0;
+  std::string error;
+  ASSERT_TRUE(appendFields(c2, {"x", "y", "z"}, v, pcl::PCLPointField::FLOAT64, error)) << error;
+  const Eigen::Vector3d origin(1e7, -2e7, 4.0);
+  pcl::PointCloud<pcl::PointXYZ> xyz;
+  ASSERT_TRUE(toPointXYZ(c2, xyz, error, origin)) << error;
+  EXPECT_EQ(xyz[0].x, 0.125f); // without the origin: 1e7 in float, the 0.125 lost
+  EXPECT_EQ(xyz[0].y, 0.375f);
+  EXPECT_EQ(xyz[1].x, -0.25f);
+  EXPECT_EQ(xyz[1].z, 2.0f);
 }
 
 TEST(ToolCommonOptions, StrictParsing)

@@ -559,30 +559,35 @@ TEST_F(HarmonicsTools, OptionsBeyondTheComputedBasisFailBeforeAnyWork)
     EXPECT_NE(err_.find("-n"), std::string::npos) << err_;
     EXPECT_EQ(err_.find("load:"), std::string::npos) << err_;
   }
+  // salient's message says which of -first and -last the user gave and which are defaults.
+  expectOneLineError(run("pcl_pbmh_salient", q("s.pcd") + o + " -n 10 -first 9"));
+  EXPECT_NE(err_.find("-first 9 and -last 9 (the default) need 1 <= FIRST < LAST < 10"), std::string::npos) << err_;
+  expectOneLineError(run("pcl_pbmh_salient", q("s.pcd") + o + " -n 2"));
+  EXPECT_NE(err_.find("-first 1 (the default) and -last 1 (the default) need"), std::string::npos) << err_;
   EXPECT_FALSE(fs::exists(file("o.pcd")));
 }
 
 // PCL's point types hold x, y, z as float. Double coordinates beyond float's range are refused
 // with a one-line reason (they became inf, "no finite point", or subnormal, inf eigenvector
-// fields), and a cloud far from the origin, where float's quantum is a sizeable part of the point
-// spacing, gets a warning (1,000-point unit sphere: h = 0.112; at |p| = 1e5 the quantum is 0.0078,
-// 7 % of h; at 1e3 it is 6e-5, 0.05 %).
-TEST_F(HarmonicsTools, DoubleCoordinatesOutsideFloatAreRefusedAndCoarseOnesWarned)
+// fields). Double coordinates far from the origin keep their precision: the tools subtract
+// floatOrigin() before the float cast, so a georeferenced cloud gives the eigenvalues of the same
+// cloud at the origin (1,000-point unit sphere at |p| = 1e6: before, 3.7 % off). A file that itself
+// stores float coordinates far away is rounded before the tools see it: a warning (h = 0.112; at
+// |p| = 1e5 float's quantum is 0.0078, 7 % of h; at 1e3 it is 6e-5, 0.05 %).
+TEST_F(HarmonicsTools, FarCoordinatesKeepTheirPrecisionOrAreWarned)
 {
   const pcl_pbmh::ShapeSample sphere = pcl_pbmh::makeSphere(1000, pcl_pbmh::Sampling::kFibonacci);
-  const auto write = [&](const std::string& name, double offset, double scale) {
+  const auto write = [&](const std::string& name, double offset, double scale, int bytes) {
     std::ofstream out(file(name));
-    out << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nWIDTH "
-        << sphere.cloud.size() << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << sphere.cloud.size()
-        << "\nDATA ascii\n";
+    out << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE " << bytes << ' ' << bytes << ' ' << bytes
+        << "\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " << sphere.cloud.size() << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS "
+        << sphere.cloud.size() << "\nDATA ascii\n";
     out.precision(17);
     for (const auto& p : sphere.cloud)
       out << p.x * scale + offset << ' ' << p.y * scale - offset << ' ' << p.z * scale + offset << '\n';
   };
-  write("huge.pcd", 0.0, 1e40);
-  write("tiny.pcd", 0.0, 1e-40);
-  write("far.pcd", 1e5, 1.0);
-  write("near.pcd", 1e3, 1.0);
+  write("huge.pcd", 0.0, 1e40, 8);
+  write("tiny.pcd", 0.0, 1e-40, 8);
   for (const char* name : {"huge.pcd", "tiny.pcd"}) {
     SCOPED_TRACE(name);
     expectOneLineError(run("pcl_pbmh_harmonics", q(name) + " " + q("o.pcd") + " -n 4"));
@@ -590,12 +595,37 @@ TEST_F(HarmonicsTools, DoubleCoordinatesOutsideFloatAreRefusedAndCoarseOnesWarne
     EXPECT_NE(err_.find("rescale the cloud"), std::string::npos) << err_;
   }
   EXPECT_FALSE(fs::exists(file("o.pcd")));
-  ASSERT_EQ(run("pcl_pbmh_harmonics", q("far.pcd") + " " + q("o.pcd") + " -n 4"), 0) << err_;
-  EXPECT_NE(err_.find("are held as float (PCL's point types), to 0.00781, 7 % of the point spacing"),
-            std::string::npos)
+
+  const auto eigenvalues = [&](const std::string& name) {
+    EXPECT_EQ(run("pcl_pbmh_harmonics", q(name) + " " + q("o.pcd") + " -n 9 -fields 0 -eigenvalues " + q("ev.txt")), 0)
+        << err_;
+    std::string header;
+    std::vector<std::vector<double>> rows;
+    readEigenvalues(file("ev.txt"), header, rows);
+    std::vector<double> raw;
+    for (const auto& row : rows)
+      raw.push_back(row.size() > 1 ? row[1] : kNaN);
+    return raw;
+  };
+  write("centred.pcd", 0.0, 1.0, 8);
+  const std::vector<double> centred = eigenvalues("centred.pcd");
+  ASSERT_EQ(centred.size(), 9u);
+  for (const double offset : {1e6, 3.3e7}) {
+    SCOPED_TRACE(offset);
+    write("far.pcd", offset, 1.0, 8);
+    const std::vector<double> far = eigenvalues("far.pcd");
+    ASSERT_EQ(far.size(), 9u);
+    for (std::size_t k = 1; k < far.size(); ++k)
+      EXPECT_NEAR(far[k], centred[k], 1e-6 * centred[k]) << k;
+    EXPECT_EQ(err_.find("as float"), std::string::npos) << err_;
+  }
+  write("far_float.pcd", 1e5, 1.0, 4);
+  ASSERT_EQ(run("pcl_pbmh_harmonics", q("far_float.pcd") + " " + q("o.pcd") + " -n 4"), 0) << err_;
+  EXPECT_NE(err_.find("are stored in the file as float, to 0.00781, 7 % of the point spacing"), std::string::npos)
       << err_;
-  ASSERT_EQ(run("pcl_pbmh_harmonics", q("near.pcd") + " " + q("o.pcd") + " -n 4"), 0) << err_;
-  EXPECT_EQ(err_.find("held as float"), std::string::npos) << err_;
+  write("near_float.pcd", 1e3, 1.0, 4);
+  ASSERT_EQ(run("pcl_pbmh_harmonics", q("near_float.pcd") + " " + q("o.pcd") + " -n 4"), 0) << err_;
+  EXPECT_EQ(err_.find("as float"), std::string::npos) << err_;
 }
 
 TEST_F(HarmonicsTools, SparseCloudsWarnThatTheKernelWidthMatters)

@@ -954,6 +954,55 @@ TEST_F(VoronoiAreaTool, UnusableInputNormalsAreReplacedByTheEstimatedOnes)
   }
 }
 
+// A cloud in georeferenced double coordinates (|p| ~ 3e6, where float's quantum, 0.25, is larger
+// than the point spacing 0.056) gets the areas of the same cloud at the origin: the tool computes
+// relative to floatOrigin(). Its VIEWPOINT, the sphere's centre, moves with it: the estimated
+// normals face the centre.
+TEST_F(VoronoiAreaTool, DoubleCoordinatesFarFromTheOriginKeepTheirPrecision)
+{
+  const Cloud::Ptr c = fibonacciSphere(4000);
+  const Eigen::Vector3d offset(3e6, -3e6, 3e6);
+  const auto write = [&](const std::string& name, const Eigen::Vector3d& shift) {
+    std::ofstream out(path(name));
+    out << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " << c->size()
+        << "\nHEIGHT 1\nVIEWPOINT " << shift.x() << ' ' << shift.y() << ' ' << shift.z() << " 1 0 0 0\nPOINTS "
+        << c->size() << "\nDATA ascii\n";
+    out.precision(17);
+    for (const auto& p : *c)
+      out << p.x + shift.x() << ' ' << p.y + shift.y() << ' ' << p.z + shift.z() << '\n';
+  };
+  const auto areasOf = [&](const std::string& name, pcl::PointCloud<pcl::Normal>* normals) {
+    pcl::PointCloud<pcl_pbmh::PointVoronoiArea> areas;
+    const ToolRun r = runTool(path(name) + " " + path("out_" + name));
+    EXPECT_EQ(r.status, 0) << r.output;
+    pcl::PCLPointCloud2 out;
+    if (pcl::io::loadPCDFile(path("out_" + name), out) == 0) {
+      pcl::fromPCLPointCloud2(out, areas);
+      if (normals)
+        pcl::fromPCLPointCloud2(out, *normals);
+    }
+    return areas;
+  };
+  write("centred.pcd", Eigen::Vector3d::Zero());
+  write("far.pcd", offset);
+  const auto centred = areasOf("centred.pcd", nullptr);
+  pcl::PointCloud<pcl::Normal> normals;
+  const auto far = areasOf("far.pcd", &normals);
+  ASSERT_EQ(centred.size(), c->size());
+  ASSERT_EQ(far.size(), c->size());
+  ASSERT_EQ(normals.size(), c->size());
+  std::size_t facing_the_centre = 0;
+  for (std::size_t i = 0; i < far.size(); ++i) {
+    // 1e-7: double itself holds 3e6 + x to 4.7e-10, ~1e-8 of the spacing
+    EXPECT_NEAR(far[i].area, centred[i].area, 1e-7 * centred[i].area) << i;
+    EXPECT_EQ(far[i].status, 0) << i;
+    const Eigen::Vector3d n(normals[i].normal_x, normals[i].normal_y, normals[i].normal_z);
+    const Eigen::Vector3d radial((*c)[i].x, (*c)[i].y, (*c)[i].z);
+    facing_the_centre += n.dot(radial) < 0.0 ? 1 : 0;
+  }
+  EXPECT_EQ(facing_the_centre, far.size());
+}
+
 TEST_F(VoronoiAreaTool, FailuresAreOneLineAndNonZero)
 {
   const ToolRun missing = runTool(path("nope.pcd") + " " + path("out.pcd"));

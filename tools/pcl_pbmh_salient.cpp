@@ -109,9 +109,17 @@ main(int argc, char** argv)
   std::string error;
 
   std::int64_t first = 1, last = -1;
-  if (parseInt64(argc, argv, "-first", first, 1, std::numeric_limits<int>::max() - 1, error) == ParseResult::kError ||
-      parseInt64(argc, argv, "-last", last, 2, std::numeric_limits<int>::max() - 1, error) == ParseResult::kError)
+  const ParseResult first_given = parseInt64(argc, argv, "-first", first, 1, std::numeric_limits<int>::max() - 1, error);
+  if (first_given == ParseResult::kError)
     return fail(error);
+  const ParseResult last_given = parseInt64(argc, argv, "-last", last, 2, std::numeric_limits<int>::max() - 1, error);
+  if (last_given == ParseResult::kError)
+    return fail(error);
+  // "-first 1 (the default) and -last 9 (the default) need ...": a message names what the user chose
+  const auto rangeText = [&](std::int64_t last_used) {
+    return "-first " + std::to_string(first) + (first_given == ParseResult::kOk ? "" : " (the default)") +
+           " and -last " + std::to_string(last_used) + (last_given == ParseResult::kOk ? "" : " (the default)");
+  };
   if (last >= 0 && last <= first)
     return fail("option -last: " + std::to_string(last) + " must be larger than -first " + std::to_string(first));
   BasisChoice bc;
@@ -136,8 +144,8 @@ main(int argc, char** argv)
   if (bc.path.empty()) {
     const std::int64_t last_used = last >= 0 ? last : std::min<std::int64_t>(kDefaultLast, bc.n - 1);
     if (last_used >= bc.n || last_used <= first)
-      return fail("-first " + std::to_string(first) + " and -last " + std::to_string(last_used) + " need " +
-                  "1 <= FIRST < LAST < " + std::to_string(bc.n) + " (the number of bases, -n)");
+      return fail(rangeText(last_used) + " need 1 <= FIRST < LAST < " + std::to_string(bc.n) +
+                  " (the number of bases, -n)");
   }
 
   std::vector<std::string> inputs = {in_path};
@@ -168,8 +176,7 @@ main(int argc, char** argv)
   if (last < 0)
     last = std::min<std::int64_t>(kDefaultLast, n - 1);
   if (last >= n || last <= first)
-    return fail("-first " + std::to_string(first) + " and -last " + std::to_string(last) + " need " +
-                "1 <= FIRST < LAST < " + std::to_string(n) + " (the number of bases)");
+    return fail(rangeText(last) + " need 1 <= FIRST < LAST < " + std::to_string(n) + " (the number of bases)");
   if (radius == 0.0)
     radius = basis.parameters.delta;
   if (!(radius > 0.0) || !std::isfinite(radius))

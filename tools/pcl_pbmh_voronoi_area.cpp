@@ -136,16 +136,20 @@ main(int argc, char** argv)
   timer.start("load");
   pcl::PCLPointCloud2 cloud2;
   SensorPose pose; // the input's VIEWPOINT, written again with the output
-  if (!loadCloud(in_path, cloud2, error, &pose))
+  Eigen::Matrix3Xd points;
+  if (!loadCloudPoints(in_path, cloud2, points, error, &pose))
     return fail(error);
+  // Areas and normals do not depend on where the cloud is: computed relative to floatOrigin(), so
+  // that double coordinates far from the origin keep their precision in PCL's float point types.
+  const Eigen::Vector3d origin = floatOrigin(points);
   pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
-  if (!toPointXYZ(cloud2, *xyz, error))
+  if (!toPointXYZ(cloud2, *xyz, error, origin))
     return fail(in_path + ": " + error);
   const bool use_input_normals = hasNormals(cloud2) && !o.estimate_normals;
   pcl::PointCloud<pcl::PointNormal>::Ptr normals;
   if (use_input_normals) {
     normals.reset(new pcl::PointCloud<pcl::PointNormal>);
-    if (!toPointNormal(cloud2, *normals, error))
+    if (!toPointNormal(cloud2, *normals, error, origin))
       return fail(in_path + ": " + error);
   }
 
@@ -166,7 +170,9 @@ main(int argc, char** argv)
   est.setNumberOfThreads(static_cast<unsigned>(o.threads));
   // Estimated normals face the sensor of the file's VIEWPOINT (the origin when it has none), as
   // PCL's NormalEstimation does with useSensorOriginAsViewPoint().
-  est.setViewPoint(pose.origin.x(), pose.origin.y(), pose.origin.z());
+  const Eigen::Vector3d viewpoint = pose.origin.head<3>().cast<double>() - origin; // in the frame of xyz
+  est.setViewPoint(static_cast<float>(viewpoint.x()), static_cast<float>(viewpoint.y()),
+                   static_cast<float>(viewpoint.z()));
   pcl::PointCloud<PointVoronoiArea> areas;
   {
     StageProgress display(common.quiet); // kNN, normals and cells, from inside the loops

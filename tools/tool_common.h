@@ -580,6 +580,41 @@ toMatrix3Xd(const pcl::PCLPointCloud2& cloud, Eigen::Matrix3Xd& points, std::str
   return true;
 }
 
+/** \brief The point the tools subtract from x, y, z before PCL's point types hold them as float,
+ *  and add back to the positions of the result (LaplaceOperator::points).
+ *
+ *  Float keeps 24 bits, so a cloud far from the origin (a scan in georeferenced coordinates,
+ *  |p| ~ 1e6) would be rounded to a grid comparable to its point spacing, although the file holds
+ *  the coordinates as double. Everything the tools compute from positions is translation
+ *  invariant, so they compute relative to this origin instead: the centre of the bounding box of
+ *  the finite points, rounded to a multiple of g, the smallest power of two at least the box's
+ *  largest side E. Then every coordinate relative to it is at most 1.5 E in magnitude, the rounding
+ *  to float is relative to the cloud's size instead of its distance, and a cloud whose box lies
+ *  around the origin (|centre| < g / 2 on every axis) gets exactly 0: its results do not change by
+ *  a bit. The subtraction of such an origin is exact in double wherever float could resolve the
+ *  difference.
+ *  \param[in] points 3 x N, input units; NaN columns ignored
+ *  \return input units; 0 without two distinct finite points or when the box is not finite */
+inline Eigen::Vector3d
+floatOrigin(const Eigen::Matrix3Xd& points)
+{
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (Eigen::Index i = 0; i < points.cols(); ++i)
+    if (points.col(i).allFinite()) {
+      lo = lo.cwiseMin(points.col(i));
+      hi = hi.cwiseMax(points.col(i));
+    }
+  const double extent = (hi - lo).maxCoeff(); // -inf without a finite point
+  if (!(extent > 0.0) || !std::isfinite(extent) || !(0.5 * (lo + hi)).allFinite())
+    return Eigen::Vector3d::Zero(); // nothing to resolve: no point, one position, or no finite box
+  const double grid = std::exp2(std::ceil(std::log2(extent)));
+  Eigen::Vector3d origin;
+  for (int a = 0; a < 3; ++a)
+    origin(a) = grid * std::round(0.5 * (lo(a) + hi(a)) / grid);
+  return origin.allFinite() ? origin : Eigen::Vector3d::Zero();
+}
+
 namespace detail {
 
 /** \brief One coordinate as PCL's point types store it (float). A finite value outside float's
@@ -604,21 +639,25 @@ coordinateToFloat(double v, std::size_t point, float& out, std::string& error)
   return true;
 }
 
-/** \brief x, y, z of point `point` into q (any PCL point type), each through coordinateToFloat. */
+/** \brief (x, y, z) - origin of point `point` into q (any PCL point type), each through
+ *  coordinateToFloat; the subtraction is in double, before the rounding to float. */
 template <typename PointT>
 inline bool
-setCoordinates(double x, double y, double z, std::size_t point, PointT& q, std::string& error)
+setCoordinates(double x, double y, double z, const Eigen::Vector3d& origin, std::size_t point, PointT& q,
+               std::string& error)
 {
-  return coordinateToFloat(x, point, q.x, error) && coordinateToFloat(y, point, q.y, error) &&
-         coordinateToFloat(z, point, q.z, error);
+  return coordinateToFloat(x - origin(0), point, q.x, error) && coordinateToFloat(y - origin(1), point, q.y, error) &&
+         coordinateToFloat(z - origin(2), point, q.z, error);
 }
 
 } // namespace detail
 
 /** \brief Convert to pcl::PointCloud<pcl::PointXYZ>, whatever the stored type of x, y, z
- *  (pcl::fromPCLPointCloud2 silently leaves fields of another type unset, e.g. double x). */
+ *  (pcl::fromPCLPointCloud2 silently leaves fields of another type unset, e.g. double x).
+ *  \param[in] origin subtracted from every point in double before the float cast (floatOrigin()) */
 inline bool
-toPointXYZ(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointXYZ>& out, std::string& error)
+toPointXYZ(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointXYZ>& out, std::string& error,
+           const Eigen::Vector3d& origin = Eigen::Vector3d::Zero())
 {
   Eigen::Matrix3Xd p;
   if (!toMatrix3Xd(cloud, p, error))
@@ -628,7 +667,7 @@ toPointXYZ(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointXYZ>& out
   bool dense = true;
   for (Eigen::Index i = 0; i < p.cols(); ++i) {
     pcl::PointXYZ& q = out[static_cast<std::size_t>(i)];
-    if (!detail::setCoordinates(p(0, i), p(1, i), p(2, i), static_cast<std::size_t>(i), q, error))
+    if (!detail::setCoordinates(p(0, i), p(1, i), p(2, i), origin, static_cast<std::size_t>(i), q, error))
       return false;
     dense = dense && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
   }
@@ -639,9 +678,11 @@ toPointXYZ(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointXYZ>& out
 }
 
 /** \brief Convert to pcl::PointCloud<pcl::PointNormal>; requires normal_x/y/z (curvature is copied
- *  when present, else 0). Normals are taken as stored (not renormalised). */
+ *  when present, else 0). Normals are taken as stored (not renormalised).
+ *  \param[in] origin subtracted from every point in double before the float cast (floatOrigin()) */
 inline bool
-toPointNormal(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointNormal>& out, std::string& error)
+toPointNormal(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointNormal>& out, std::string& error,
+              const Eigen::Vector3d& origin = Eigen::Vector3d::Zero())
 {
   if (!hasNormals(cloud)) {
     error = "cloud has no normal_x, normal_y, normal_z fields";
@@ -663,7 +704,7 @@ toPointNormal(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointNormal
   bool dense = true;
   for (std::size_t i = 0; i < c[0].size(); ++i) {
     pcl::PointNormal& q = out[i];
-    if (!detail::setCoordinates(c[0][i], c[1][i], c[2][i], i, q, error))
+    if (!detail::setCoordinates(c[0][i], c[1][i], c[2][i], origin, i, q, error))
       return false;
     q.normal_x = static_cast<float>(c[3][i]);
     q.normal_y = static_cast<float>(c[4][i]);
@@ -1040,6 +1081,12 @@ loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error,
     error = path + ": empty cloud (0 points)";
     return false;
   }
+  for (const pcl::PCLPointField& field : header.fields)
+    if (detail::datatypeName(field.datatype) == "unknown") { // PCL reads e.g. "TYPE D" or "SIZE 3" as datatype 0
+      error = path + ": invalid PCD header (field " + oneLine(field.name) +
+              " has a TYPE and SIZE PCD does not define: F 4 or 8, I or U 1, 2 or 4)";
+      return false;
+    }
   if (header.point_step == 0) {
     error = path + ": invalid PCD header (zero-size points)";
     return false;
@@ -1980,6 +2027,8 @@ struct BuiltOperator
   std::array<double, 3> seconds{};                    ///< areas, parameters, assembly (wall clock)
   std::array<std::size_t, kCellStatusCount> status{}; ///< cell status counts of the area estimation
   bool used_input_normals = false;                    ///< false: PCA normals were estimated
+  /// floatOrigin() of the input: PointLaplacian got x, y, z minus this (op.points have it added back)
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
 };
 
 namespace detail {
@@ -2038,27 +2087,46 @@ buildOperatorWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
 
 } // namespace detail
 
-/** \brief Warn when float coordinates are too coarse for the sampling: PCL's point types hold x, y,
- *  z as float, whose spacing at |p| is about |p| 2^-23, so a cloud far from the origin (a scan in
- *  georeferenced coordinates) is quantised to a grid that may be comparable to the point spacing
- *  h. Measured on a 1,000-point unit sphere moved away from the origin: lambda_1 off by 7.6e-5 at a
- *  quantum of 0.9 % of h (|p| = 1e4), 7e-4 at 7 % (1e5), 3.7 % at 56 % (1e6); warned from 5 %.
- *  \param[in] points 3 x N, input units, as the operator got them (NaN columns ignored)
+/** \brief Warn when float coordinates are too coarse for the sampling. Float's spacing at |p| is
+ *  about |p| 2^-23, so a coordinate rounded to float far from the origin lies on a grid that may be
+ *  comparable to the point spacing h. Measured on a 1,000-point unit sphere moved away from the
+ *  origin (float file): lambda_1 off by 7.6e-5 at a quantum of 0.9 % of h (|p| = 1e4), 7e-4 at 7 %
+ *  (1e5), 3.7 % at 56 % (1e6); warned from 5 %. Two roundings count: the file's own, when it stores
+ *  a coordinate as float (at |p|, done before the tools see it), and PCL's point types' (at
+ *  |p - origin|, the tools subtract floatOrigin() in double first), which only a cloud spanning
+ *  some 4e5 point spacings reaches.
+ *  \param[in] cloud the input as loaded (the types of its x, y, z fields)
+ *  \param[in] points 3 x N, input units (NaN columns ignored)
+ *  \param[in] origin what was subtracted before the float cast
  *  \param[in] spacing h, input units */
 inline void
-warnIfCoordinatesAreCoarse(const Eigen::Matrix3Xd& points, double spacing)
+warnIfCoordinatesAreCoarse(const pcl::PCLPointCloud2& cloud, const Eigen::Matrix3Xd& points,
+                           const Eigen::Vector3d& origin, double spacing)
 {
-  double largest = 0.0;
+  bool file_holds_float = false;
+  for (const pcl::PCLPointField& f : cloud.fields)
+    if ((f.name == "x" || f.name == "y" || f.name == "z") && f.datatype == pcl::PCLPointField::FLOAT32)
+      file_holds_float = true;
+  double largest_in_file = 0.0, largest_held = 0.0;
   for (Eigen::Index i = 0; i < points.cols(); ++i)
-    if (points.col(i).allFinite())
-      largest = std::max(largest, points.col(i).cwiseAbs().maxCoeff());
-  const float stored = static_cast<float>(largest);
-  const double quantum = static_cast<double>(std::nextafter(stored, std::numeric_limits<float>::infinity()) - stored);
+    if (points.col(i).allFinite()) {
+      largest_in_file = std::max(largest_in_file, points.col(i).cwiseAbs().maxCoeff());
+      largest_held = std::max(largest_held, (points.col(i) - origin).cwiseAbs().maxCoeff());
+    }
+  const auto floatQuantum = [](double magnitude) {
+    const float stored = static_cast<float>(magnitude);
+    return static_cast<double>(std::nextafter(stored, std::numeric_limits<float>::infinity()) - stored);
+  };
+  const bool file_is_coarser = file_holds_float && largest_in_file > largest_held;
+  const double largest = file_is_coarser ? largest_in_file : largest_held;
+  const double quantum = floatQuantum(largest);
   if (spacing > 0.0 && quantum > 0.05 * spacing)
-    pcl::console::print_warn("Warning: coordinates up to %.6g are held as float (PCL's point types), to %.3g, "
-                             "%.0f %% of the point spacing h = %.3g; eigenvalue errors grow with it (a unit sphere: "
-                             "0.07 %% at 7 %%, 3.7 %% at 56 %%): subtract the centroid before storing the cloud\n",
-                             largest, quantum, 100.0 * quantum / spacing, spacing);
+    pcl::console::print_warn("Warning: coordinates up to %.6g %s float, to %.3g, %.0f %% of the point spacing h = %.3g; "
+                             "eigenvalue errors grow with it (a unit sphere: 0.07 %% at 7 %%, 3.7 %% at 56 %%): %s\n",
+                             largest, file_is_coarser ? "are stored in the file as" : "from the cloud's centre are held as",
+                             quantum, 100.0 * quantum / spacing, spacing,
+                             file_is_coarser ? "store x, y, z as double, or subtract the centroid before storing them"
+                                             : "the cloud spans too many point spacings for float (PCL's point types)");
 }
 
 /** \brief Number of finite points without a valid Voronoi cell (open, slim, uncertified or
@@ -2094,16 +2162,24 @@ warnIfMostCellsAreInvalid(const std::array<std::size_t, kCellStatusCount>& statu
  *  tangent planes when it has normal_x/y/z (unless c.estimate_normals), else PCA normals are
  *  estimated. Prints progress lines of the areas and the assembly while they run (Progress,
  *  StageProgress) and then the stage timings "areas (kNN, normals, cells)", "parameters" and
- *  "assembly" (nothing of it when quiet). Library messages are silenced: the one-line reason comes back in `error`. */
+ *  "assembly" (nothing of it when quiet). Library messages are silenced: the one-line reason comes back in `error`.
+ *  The operator is built from x, y, z relative to floatOrigin() (out.origin), so that double
+ *  coordinates far from the origin keep their precision; out.op.points are in input units. */
 inline bool
 buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, const OperatorChoice& c, bool quiet,
               BuiltOperator& out, std::string& error)
 {
   out.used_input_normals = hasNormals(cloud2) && !c.estimate_normals;
+  Eigen::Matrix3Xd points;
+  if (!toMatrix3Xd(cloud2, points, error)) {
+    error = in_path + ": " + error;
+    return false;
+  }
+  out.origin = floatOrigin(points);
   bool ok = false;
   if (out.used_input_normals) {
     pcl::PointCloud<pcl::PointNormal>::Ptr pn(new pcl::PointCloud<pcl::PointNormal>);
-    if (!toPointNormal(cloud2, *pn, error)) {
+    if (!toPointNormal(cloud2, *pn, error, out.origin)) {
       error = in_path + ": " + error;
       return false;
     }
@@ -2111,7 +2187,7 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
   }
   else {
     pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
-    if (!toPointXYZ(cloud2, *xyz, error)) {
+    if (!toPointXYZ(cloud2, *xyz, error, out.origin)) {
       error = in_path + ": " + error;
       return false;
     }
@@ -2119,8 +2195,9 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
   }
   if (!ok)
     return false;
+  out.op.points.colwise() += out.origin; // positions in input units again (the operator is translation invariant)
   if (!quiet) {
-    warnIfCoordinatesAreCoarse(out.op.points, out.op.parameters.spacing);
+    warnIfCoordinatesAreCoarse(cloud2, points, out.origin, out.op.parameters.spacing);
     warnIfMostCellsAreInvalid(out.status);
   }
   printStage(quiet, "areas (kNN, normals, cells)", out.seconds[0]);
