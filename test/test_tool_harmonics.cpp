@@ -649,6 +649,36 @@ TEST_F(HarmonicsTools, SparseCloudsWarnThatTheKernelWidthMatters)
   EXPECT_EQ(err_.find("more points help"), std::string::npos) << err_;
 }
 
+// A thin torus (tube radius 0.05) with 16 points around the tube: sqrt(t) kappa_max = 0.38 at the
+// median, eigenvalues 3.6-8.4 % off, and the lambda_1 change (the warning above) stays under 5 %;
+// the curvature warning says so, and the laplacian tool prints the measure. With 24 points around
+// (0.26, 0.1-0.5 % off), a 4,000-point Fibonacci sphere (0.056) and a 1,000-point random sphere
+// (0.19): no warning.
+TEST_F(HarmonicsTools, KernelsWideAgainstTheCurvatureAreWarned)
+{
+  writeShape("thin.pcd", pcl_pbmh::makeTorus(5120, pcl_pbmh::Sampling::kFibonacci, 1, 1.0, 0.05), false);
+  ASSERT_EQ(run("pcl_pbmh_harmonics", q("thin.pcd") + " " + q("o.pcd") + " -n 6"), 0) << err_;
+  EXPECT_NE(err_.find("the surface curves faster than the heat kernel resolves: sqrt(t) x curvature is 0.38"),
+            std::string::npos)
+      << err_;
+  ASSERT_EQ(run("pcl_pbmh_laplacian", q("thin.pcd")), 0) << err_;
+  EXPECT_NE(out_.find("sqrt(t) x curvature: median 0.377"), std::string::npos) << out_;
+  EXPECT_NE(err_.find("curves faster"), std::string::npos) << err_;
+  writeShape("resolved.pcd", pcl_pbmh::makeTorus(11520, pcl_pbmh::Sampling::kFibonacci, 1, 1.0, 0.05), false);
+  writeShape("fibonacci.pcd", pcl_pbmh::makeSphere(4000, pcl_pbmh::Sampling::kFibonacci), false);
+  writeShape("random.pcd", pcl_pbmh::makeSphere(1000, pcl_pbmh::Sampling::kRandom, 1), false);
+  for (const char* name : {"resolved.pcd", "fibonacci.pcd", "random.pcd"}) {
+    SCOPED_TRACE(name);
+    ASSERT_EQ(run("pcl_pbmh_laplacian", q(name)), 0) << err_;
+    EXPECT_EQ(err_.find("curves faster"), std::string::npos) << err_;
+    EXPECT_NE(out_.find("sqrt(t) x curvature: median 0."), std::string::npos) << out_;
+  }
+  // Graph Laplacians have no heat time: nothing measured, nothing printed.
+  ASSERT_EQ(run("pcl_pbmh_laplacian", q("thin.pcd") + " -operator kirchhoff"), 0) << err_;
+  EXPECT_EQ(out_.find("curvature"), std::string::npos) << out_;
+  EXPECT_EQ(err_.find("curves faster"), std::string::npos) << err_;
+}
+
 // 2,000 exactly collinear points: no cell is a valid Voronoi cell, so the numbers printed describe
 // the substitute areas, not a surface; the tools that build an operator say so. A sphere does not
 // get the warning.

@@ -304,8 +304,9 @@ main(int argc, char** argv)
       if (invalid > 0)
         print_info("cells not valid (open, slim, uncertified, isolated) %zu\n", invalid);
       if (p.rule == ParameterRule::kAutomatic && !selection.converged)
-        pcl::console::print_warn("Warning: the automatic heat time did not pass its moment test (sampling too "
-                                 "irregular?); t = %.3g h^2, the candidate with the smallest error, is used\n",
+        pcl::console::print_warn("Warning: the automatic heat time did not pass its moment test (irregular "
+                                 "sampling, or curvature on the kernel's scale); t = %.3g h^2, the candidate with the "
+                                 "smallest error, is used\n",
                                  selection.chosen_factor);
     }
     print_info("components ");

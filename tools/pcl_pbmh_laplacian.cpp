@@ -258,6 +258,15 @@ main(int argc, char** argv)
     print_info("\nnonzeros per row ");
     print_value("%.1f\n", static_cast<double>(op.stiffness.nonZeros()) / static_cast<double>(std::max<Eigen::Index>(N, 1)));
     printLocalHeatTime(op.heat_time_scale);
+    const CurvatureResolution curvature = curvatureResolution(op);
+    if (curvature.samples > 0) {
+      print_info("sqrt(t) x curvature: median ");
+      print_value("%.3g", curvature.median);
+      print_info(", 90 %% ");
+      print_value("%.3g", curvature.p90);
+      print_info(" (over %zu points; above %.2f eigenvalues are off by a few %%)\n", curvature.samples,
+                 kUnresolvedCurvature);
+    }
     if (outputs.empty())
       print_info("nothing written (no -stiffness, -mass or -apply)\n");
   }

@@ -25,6 +25,7 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
+#include <pcl_pbmh/curvature_resolution.h>
 #include <pcl_pbmh/laplace_operator.h>
 #include <pcl_pbmh/point_laplacian.h>
 #include <pcl_pbmh/process_memory.h>
@@ -2158,6 +2159,21 @@ warnIfMostCellsAreInvalid(const std::array<std::size_t, kCellStatusCount>& statu
                              invalid, finite);
 }
 
+/** \brief Warn when the heat kernel is wide against the surface's radius of curvature: the median
+ *  of sqrt(t) kappa_max (curvatureResolution) above kUnresolvedCurvature, where eigenvalues and
+ *  L f carry errors of a few percent or more (a thin tube sampled with ~16 points around: 3.6-8.4 %).
+ *  Nothing for operators without a heat time. */
+inline void
+warnIfCurvatureIsUnresolved(const LaplaceOperator& op)
+{
+  const CurvatureResolution r = curvatureResolution(op);
+  if (r.samples > 0 && r.median > kUnresolvedCurvature)
+    pcl::console::print_warn("Warning: the surface curves faster than the heat kernel resolves: sqrt(t) x curvature "
+                             "is %.2f at the median point (above %.2f; a thin tube with 16 points around it has 0.39 and "
+                             "eigenvalues 3.6-8.4 %% off): more points across the most curved parts help\n",
+                             r.median, kUnresolvedCurvature);
+}
+
 /** \brief Build the operator of a loaded cloud with PointLaplacian: the input's normals define the
  *  tangent planes when it has normal_x/y/z (unless c.estimate_normals), else PCA normals are
  *  estimated. Prints progress lines of the areas and the assembly while they run (Progress,
@@ -2199,6 +2215,7 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
   if (!quiet) {
     warnIfCoordinatesAreCoarse(cloud2, points, out.origin, out.op.parameters.spacing);
     warnIfMostCellsAreInvalid(out.status);
+    warnIfCurvatureIsUnresolved(out.op);
   }
   printStage(quiet, "areas (kNN, normals, cells)", out.seconds[0]);
   printStage(quiet, "parameters", out.seconds[1]);
