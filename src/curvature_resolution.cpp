@@ -71,8 +71,9 @@ curvatureResolution(const LaplaceOperator& op, std::size_t max_samples)
       op.stiffness.rows() != n || op.stiffness.cols() != n || max_samples == 0)
     return result;
   const bool local_t = op.heat_time_scale.size() == n;
-  const Eigen::Index stride =
-      std::max<Eigen::Index>(1, (n + static_cast<Eigen::Index>(max_samples) - 1) / static_cast<Eigen::Index>(max_samples));
+  // ceil(n / max_samples) without n + max_samples - 1, which could overflow
+  const std::size_t rows = static_cast<std::size_t>(n);
+  const Eigen::Index stride = static_cast<Eigen::Index>(1 + (rows - 1) / max_samples);
   std::vector<double> resolution;
   resolution.reserve(static_cast<std::size_t>(n / stride + 1));
   for (Eigen::Index i = 0; i < n; i += stride) {

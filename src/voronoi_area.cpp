@@ -1,23 +1,16 @@
 /*
- * pcl_pbmh: explicit instantiations of VoronoiAreaEstimation for the common PCL point types.
- * Other types: define PCL_NO_PRECOMPILE before including pcl_pbmh/voronoi_area.h.
+ * pcl_pbmh: explicit instantiations of VoronoiAreaEstimation for the pairs of
+ * instantiated_point_types.h. Other types: define PCL_NO_PRECOMPILE before including
+ * pcl_pbmh/voronoi_area.h.
  */
+#include "instantiated_point_types.h"
+
 #include <pcl_pbmh/voronoi_area.h>
 #include <pcl_pbmh/impl/voronoi_area.hpp>
 
-#include <pcl/point_types.h>
-
-// clang-format off
-PCL_PBMH_INSTANTIATE_VoronoiAreaEstimation(pcl::PointXYZ, pcl::Normal)
-PCL_PBMH_INSTANTIATE_VoronoiAreaEstimation(pcl::PointXYZ, pcl::PointNormal)
-PCL_PBMH_INSTANTIATE_VoronoiAreaEstimation(pcl::PointXYZI, pcl::Normal)
-PCL_PBMH_INSTANTIATE_VoronoiAreaEstimation(pcl::PointXYZRGB, pcl::Normal)
-PCL_PBMH_INSTANTIATE_VoronoiAreaEstimation(pcl::PointXYZRGBA, pcl::Normal)
-PCL_PBMH_INSTANTIATE_VoronoiAreaEstimation(pcl::PointNormal, pcl::Normal)
-PCL_PBMH_INSTANTIATE_VoronoiAreaEstimation(pcl::PointNormal, pcl::PointNormal)
-PCL_PBMH_INSTANTIATE_VoronoiAreaEstimation(pcl::PointXYZRGBNormal, pcl::PointXYZRGBNormal)
-PCL_PBMH_INSTANTIATE_VoronoiAreaEstimation(pcl::PointXYZINormal, pcl::PointXYZINormal)
-// clang-format on
+#define PCL_PBMH_PAIR(P, N) PCL_PBMH_INSTANTIATE_VoronoiAreaEstimation(P, N)
+PCL_PBMH_FOR_EACH_PAIR
+#undef PCL_PBMH_PAIR
 
 // ------------------------------------------------------------------ ExactKdTree
 

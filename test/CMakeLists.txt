@@ -15,6 +15,7 @@ foreach(test_source ${PCL_PBMH_TEST_SOURCES})
 endforeach()
 # Tests of internal building blocks (src/*.h, not installed).
 target_include_directories(test_coarse_space PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_include_directories(test_instantiations PRIVATE ${PROJECT_SOURCE_DIR}/src) # instantiated_point_types.h
 target_include_directories(test_blas_block_products PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(test_blas_block_products PRIVATE ${BLAS_LIBRARY}) # dgemm_ / dsyrk_ from the inline header
 target_include_directories(test_radius_graph PRIVATE ${PROJECT_SOURCE_DIR}/src)

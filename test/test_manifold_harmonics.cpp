@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <numeric>
 #include <random>
 #include <sstream>
 #include <thread>
@@ -376,4 +377,25 @@ TEST(ManifoldHarmonics, DeterministicAndSignRule)
     a.vectors.col(i).cwiseAbs().maxCoeff(&arg);
     EXPECT_GT(a.vectors(arg, i), 0.0);
   }
+}
+
+TEST(ManifoldHarmonics, ClearedIndicesAreNotKeptByTheOperatorInside)
+{
+  // The operator is global: a subset is refused. Cleared again (setIndices(nullptr)), the next
+  // compute() uses the whole cloud; the inner PointLaplacian kept the subset before.
+  const Cloud::Ptr cloud = positions(makeSphere(600, Sampling::kFibonacci));
+  ManifoldHarmonics<pcl::PointXYZ> mh;
+  mh.setInputCloud(cloud);
+  mh.setNumberOfBases(4);
+  HarmonicBasis whole, subset, again;
+  ASSERT_TRUE(mh.compute(whole)) << mh.getLastError();
+  pcl::IndicesPtr first_half(new pcl::Indices(300));
+  std::iota(first_half->begin(), first_half->end(), 0);
+  mh.setIndices(first_half);
+  EXPECT_FALSE(mh.compute(subset));
+  EXPECT_NE(mh.getLastError().find("global"), std::string::npos) << mh.getLastError();
+  mh.setIndices(pcl::IndicesPtr());
+  ASSERT_TRUE(mh.compute(again)) << mh.getLastError();
+  EXPECT_EQ(again.eigenvalues, whole.eigenvalues);
+  EXPECT_EQ(again.vectors, whole.vectors);
 }

@@ -568,8 +568,52 @@ TEST(ToolCommonFields, IntegerFieldsAppended)
   refuse(2147483648.0, pcl::PCLPointField::INT32);
   refuse(-1.0, pcl::PCLPointField::UINT8);
   refuse(256.0, pcl::PCLPointField::UINT8);
+  refuse(9223372036854775808.0, pcl::PCLPointField::INT64); // 2^63: int64's max rounds up to it in double
+  refuse(18446744073709551616.0, pcl::PCLPointField::UINT64);
+  refuse(2.0, pcl::PCLPointField::BOOL);
   EXPECT_FALSE(appendFields(c2, {"bad"}, Eigen::MatrixXd::Zero(4, 1), 99, error));
   EXPECT_EQ(c2.fields.size(), fields_before); // unchanged on failure
+}
+
+TEST(ToolCommonFields, SixtyFourBitAndBoolFieldsAreReadAndKept)
+{
+  // PCL 1.13 defines I 8, U 8 and B 1 (a scan's timestamps, flags). They load, read as double,
+  // and survive the tools' appending of fields byte for byte; before, the field code gave them
+  // size 0. A TYPE/SIZE pair PCD does not define is refused by name.
+  const ScratchDirectory dir("tool_common");
+  const std::string path = dir.file("stamps.pcd");
+  std::ofstream(path) << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z t flag n\nSIZE 4 4 4 8 1 8\nTYPE F F F U B I\n"
+                         "COUNT 1 1 1 1 1 1\nWIDTH 3\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 3\nDATA ascii\n"
+                         "0 0 0 1734660000123 1 -5000000000\n1 0 0 1734660000124 0 7\n0 1 0 1734660000125 1 0\n";
+  pcl::PCLPointCloud2 c2;
+  std::string error;
+  ASSERT_TRUE(loadCloud(path, c2, error)) << error;
+  std::vector<double> t, flag, n;
+  ASSERT_TRUE(getFieldAsDouble(c2, "t", t, error)) << error;
+  ASSERT_TRUE(getFieldAsDouble(c2, "flag", flag, error)) << error;
+  ASSERT_TRUE(getFieldAsDouble(c2, "n", n, error)) << error;
+  EXPECT_EQ(t, (std::vector<double>{1734660000123.0, 1734660000124.0, 1734660000125.0}));
+  EXPECT_EQ(flag, (std::vector<double>{1, 0, 1}));
+  EXPECT_EQ(n, (std::vector<double>{-5e9, 7, 0}));
+  const std::vector<std::uint8_t> bytes_before = c2.data;
+  const std::uint32_t step_before = c2.point_step;
+  ASSERT_TRUE(appendFields(c2, {"h0"}, Eigen::MatrixXd::Constant(3, 1, 0.5), pcl::PCLPointField::FLOAT32, error))
+      << error;
+  ASSERT_EQ(c2.point_step, step_before + 4);
+  for (std::size_t i = 0; i < 3; ++i) // the input's 29 bytes of each point, unchanged
+    for (std::uint32_t b = 0; b < step_before; ++b)
+      EXPECT_EQ(c2.data[i * c2.point_step + b], bytes_before[i * step_before + b]) << i << " " << b;
+  ASSERT_TRUE(saveCloudAtomic(dir.file("out.pcd"), c2, false, {path}, error)) << error;
+  pcl::PCLPointCloud2 back;
+  ASSERT_TRUE(loadCloud(dir.file("out.pcd"), back, error)) << error;
+  EXPECT_EQ(back.data, c2.data);
+  ASSERT_TRUE(getFieldAsDouble(back, "t", t, error)) << error;
+  EXPECT_EQ(t[2], 1734660000125.0);
+
+  std::ofstream(dir.file("type_d.pcd")) << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE D F F\n"
+                                           "COUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n";
+  EXPECT_FALSE(loadCloud(dir.file("type_d.pcd"), back, error));
+  EXPECT_NE(error.find("field x has a TYPE and SIZE PCD does not define"), std::string::npos) << error;
 }
 
 TEST(ToolCommonSave, OutputChecksBeforeWorkMatchTheWriter)
@@ -619,19 +663,36 @@ TEST(ToolCommonFields, FloatOriginBringsFarCloudsNearZeroAndLeavesCentredOnesAlo
   box << -1.0, 2.0, nan, -0.5, 0.5, 0.0, 0.2, -0.3, 1.0;
   EXPECT_EQ(floatOrigin(box), Eigen::Vector3d::Zero()) << "a box around the origin is left where it is";
   Eigen::Matrix3Xd shifted = box;
-  shifted.row(0).array() += 0.9; // centre 1.4 < g / 2 = 2: still 0, results unchanged to the bit
+  shifted.row(0).array() += 6.0; // centre 6.5 <= 2 g = 8: still 0, results unchanged to the bit
   EXPECT_EQ(floatOrigin(shifted), Eigen::Vector3d::Zero());
+  Eigen::Matrix3Xd unit_box(3, 2); // [0, 1]^3, touching the origin: 0 (rounding 0.5 up moved it)
+  unit_box << 0.0, 1.0, 0.0, 1.0, 0.0, 1.0;
+  EXPECT_EQ(floatOrigin(unit_box), Eigen::Vector3d::Zero());
 
   const Eigen::Vector3d offsets[] = {{6.5e5, -4.2e6, 312.25}, {-1.0e9, 3.0e7, -1e8}};
   for (const Eigen::Vector3d& offset : offsets) {
     Eigen::Matrix3Xd far = box;
     far.colwise() += offset;
     const Eigen::Vector3d origin = floatOrigin(far);
-    for (Eigen::Index i = 0; i < 2; ++i) // every finite point within 1.5 E (E = 3) of the origin
-      EXPECT_LE((far.col(i) - origin).cwiseAbs().maxCoeff(), 4.5) << offset.transpose();
+    for (Eigen::Index i = 0; i < 2; ++i) // every finite point within g = 4 of the origin, per axis
+      for (int a = 0; a < 3; ++a) {
+        EXPECT_LE(std::abs(far(a, i) - origin(a)), 4.0) << offset.transpose();
+        // never farther than the point itself: float's quantum cannot grow
+        EXPECT_LE(std::abs(far(a, i) - origin(a)), std::abs(far(a, i))) << offset.transpose();
+      }
     for (int a = 0; a < 3; ++a) // a multiple of g = 4: the subtraction is exact
       EXPECT_EQ(std::fmod(origin(a), 4.0), 0.0) << offset.transpose();
   }
+  // A float file far away shifts exactly: its float values minus the origin are floats again.
+  Eigen::Matrix3Xd float_far(3, 2);
+  float_far << 6.5e5 + 0.0625, 6.5e5 + 2.5, -3e6 + 0.25, -3e6 - 1.0, 17.125, 18.0;
+  const Eigen::Vector3d float_origin = floatOrigin(float_far);
+  EXPECT_EQ(float_origin, Eigen::Vector3d(6.5e5, -3e6, 16.0)); // g = 4 (E = 2.44); z's centre 17.6 > 2 g too
+  for (Eigen::Index i = 0; i < 2; ++i)
+    for (int a = 0; a < 3; ++a) {
+      const double shifted_value = float_far(a, i) - float_origin(a);
+      EXPECT_EQ(static_cast<double>(static_cast<float>(shifted_value)), shifted_value);
+    }
   EXPECT_EQ(floatOrigin(Eigen::Matrix3Xd::Constant(3, 4, nan)), Eigen::Vector3d::Zero());
   EXPECT_EQ(floatOrigin(Eigen::Matrix3Xd::Constant(3, 4, 7e6)), Eigen::Vector3d::Zero()) << "one position";
   EXPECT_EQ(floatOrigin(Eigen::Matrix3Xd()), Eigen::Vector3d::Zero());

@@ -571,7 +571,7 @@ TEST_F(HarmonicsTools, OptionsBeyondTheComputedBasisFailBeforeAnyWork)
 // with a one-line reason (they became inf, "no finite point", or subnormal, inf eigenvector
 // fields). Double coordinates far from the origin keep their precision: the tools subtract
 // floatOrigin() before the float cast, so a georeferenced cloud gives the eigenvalues of the same
-// cloud at the origin (1,000-point unit sphere at |p| = 1e6: before, 3.7 % off). A file that itself
+// cloud at the origin (1,000-point unit sphere at |p| = 1e6: before, lambda_1 2.9 % off). A file that itself
 // stores float coordinates far away is rounded before the tools see it: a warning (h = 0.112; at
 // |p| = 1e5 float's quantum is 0.0078, 7 % of h; at 1e3 it is 6e-5, 0.05 %).
 TEST_F(HarmonicsTools, FarCoordinatesKeepTheirPrecisionOrAreWarned)
@@ -600,23 +600,26 @@ TEST_F(HarmonicsTools, FarCoordinatesKeepTheirPrecisionOrAreWarned)
     EXPECT_EQ(run("pcl_pbmh_harmonics", q(name) + " " + q("o.pcd") + " -n 9 -fields 0 -eigenvalues " + q("ev.txt")), 0)
         << err_;
     std::string header;
-    std::vector<std::vector<double>> rows;
+    std::vector<std::vector<double>> rows; // reported, raw, corrected, extrapolated
     readEigenvalues(file("ev.txt"), header, rows);
-    std::vector<double> raw;
-    for (const auto& row : rows)
-      raw.push_back(row.size() > 1 ? row[1] : kNaN);
-    return raw;
+    return rows;
   };
   write("centred.pcd", 0.0, 1.0, 8);
-  const std::vector<double> centred = eigenvalues("centred.pcd");
+  const std::vector<std::vector<double>> centred = eigenvalues("centred.pcd");
   ASSERT_EQ(centred.size(), 9u);
-  for (const double offset : {1e6, 3.3e7}) {
+  // 1e6 + 0.3 is no multiple of the origin's grid (g = 2): the float values differ from the
+  // centred cloud's in their last bit, hence 1e-5, not equality; every column is compared (the
+  // extrapolated ones re-assemble the operator from the positions, origin added back).
+  for (const double offset : {1e6, 1e6 + 0.3, 3.3e7}) {
     SCOPED_TRACE(offset);
     write("far.pcd", offset, 1.0, 8);
-    const std::vector<double> far = eigenvalues("far.pcd");
+    const std::vector<std::vector<double>> far = eigenvalues("far.pcd");
     ASSERT_EQ(far.size(), 9u);
-    for (std::size_t k = 1; k < far.size(); ++k)
-      EXPECT_NEAR(far[k], centred[k], 1e-6 * centred[k]) << k;
+    for (std::size_t k = 1; k < far.size(); ++k) {
+      ASSERT_EQ(far[k].size(), 4u) << k;
+      for (std::size_t c = 0; c < 4; ++c)
+        EXPECT_NEAR(far[k][c], centred[k][c], 1e-5 * centred[k][c]) << k << " column " << c;
+    }
     EXPECT_EQ(err_.find("as float"), std::string::npos) << err_;
   }
   write("far_float.pcd", 1e5, 1.0, 4);

@@ -258,14 +258,15 @@ main(int argc, char** argv)
     print_info("\nnonzeros per row ");
     print_value("%.1f\n", static_cast<double>(op.stiffness.nonZeros()) / static_cast<double>(std::max<Eigen::Index>(N, 1)));
     printLocalHeatTime(op.heat_time_scale);
-    const CurvatureResolution curvature = curvatureResolution(op);
+    const CurvatureResolution& curvature = built.curvature;
     if (curvature.samples > 0) {
       print_info("sqrt(t) x curvature: median ");
       print_value("%.3g", curvature.median);
       print_info(", 90 %% ");
       print_value("%.3g", curvature.p90);
-      print_info(" (over %zu points; above %.2f eigenvalues are off by a few %%)\n", curvature.samples,
-                 kUnresolvedCurvature);
+      print_info(" (over %zu points; L f carries a bias of the order of its square, and above %.2f even "
+                 "eigenvalues are off by a few %%)\n",
+                 curvature.samples, kUnresolvedCurvature);
     }
     if (outputs.empty())
       print_info("nothing written (no -stiffness, -mass or -apply)\n");

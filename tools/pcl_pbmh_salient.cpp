@@ -115,7 +115,7 @@ main(int argc, char** argv)
   const ParseResult last_given = parseInt64(argc, argv, "-last", last, 2, std::numeric_limits<int>::max() - 1, error);
   if (last_given == ParseResult::kError)
     return fail(error);
-  // "-first 1 (the default) and -last 9 (the default) need ...": a message names what the user chose
+  // "-first 9 and -last 9 (the default) need ...": a message names what the user chose
   const auto rangeText = [&](std::int64_t last_used) {
     return "-first " + std::to_string(first) + (first_given == ParseResult::kOk ? "" : " (the default)") +
            " and -last " + std::to_string(last_used) + (last_given == ParseResult::kOk ? "" : " (the default)");

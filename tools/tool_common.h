@@ -469,11 +469,13 @@ hasNormals(const pcl::PCLPointCloud2& cloud)
   return hasField(cloud, "normal_x") && hasField(cloud, "normal_y") && hasField(cloud, "normal_z");
 }
 
-/** \brief Size in bytes of a PCLPointField datatype, 0 for an unknown one. */
+/** \brief Size in bytes of a PCLPointField datatype, 0 for an unknown one (PCL reads a TYPE/SIZE
+ *  pair PCD does not define, e.g. "TYPE D" or "SIZE 3", as such). */
 inline std::size_t
 datatypeSize(std::uint8_t datatype)
 {
   switch (datatype) {
+  case pcl::PCLPointField::BOOL:
   case pcl::PCLPointField::INT8:
   case pcl::PCLPointField::UINT8: return 1;
   case pcl::PCLPointField::INT16:
@@ -481,6 +483,8 @@ datatypeSize(std::uint8_t datatype)
   case pcl::PCLPointField::INT32:
   case pcl::PCLPointField::UINT32:
   case pcl::PCLPointField::FLOAT32: return 4;
+  case pcl::PCLPointField::INT64:
+  case pcl::PCLPointField::UINT64:
   case pcl::PCLPointField::FLOAT64: return 8;
   default: return 0;
   }
@@ -551,12 +555,16 @@ getFieldAsDouble(const pcl::PCLPointCloud2& cloud,
     double v = 0.0;
     // memcpy, not reinterpret_cast: PCD data need not be aligned for the field's type.
     switch (f.datatype) {
+    case pcl::PCLPointField::BOOL: { std::uint8_t x; std::memcpy(&x, p, 1); v = x != 0 ? 1.0 : 0.0; break; }
     case pcl::PCLPointField::INT8: { std::int8_t x; std::memcpy(&x, p, 1); v = x; break; }
     case pcl::PCLPointField::UINT8: { std::uint8_t x; std::memcpy(&x, p, 1); v = x; break; }
     case pcl::PCLPointField::INT16: { std::int16_t x; std::memcpy(&x, p, 2); v = x; break; }
     case pcl::PCLPointField::UINT16: { std::uint16_t x; std::memcpy(&x, p, 2); v = x; break; }
     case pcl::PCLPointField::INT32: { std::int32_t x; std::memcpy(&x, p, 4); v = x; break; }
     case pcl::PCLPointField::UINT32: { std::uint32_t x; std::memcpy(&x, p, 4); v = x; break; }
+    // 64-bit integers: exact up to 2^53 (timestamps in ns round to 2^-52 of their value)
+    case pcl::PCLPointField::INT64: { std::int64_t x; std::memcpy(&x, p, 8); v = static_cast<double>(x); break; }
+    case pcl::PCLPointField::UINT64: { std::uint64_t x; std::memcpy(&x, p, 8); v = static_cast<double>(x); break; }
     case pcl::PCLPointField::FLOAT32: { float x; std::memcpy(&x, p, 4); v = x; break; }
     case pcl::PCLPointField::FLOAT64: { std::memcpy(&v, p, 8); break; }
     default: break;
@@ -587,13 +595,13 @@ toMatrix3Xd(const pcl::PCLPointCloud2& cloud, Eigen::Matrix3Xd& points, std::str
  *  Float keeps 24 bits, so a cloud far from the origin (a scan in georeferenced coordinates,
  *  |p| ~ 1e6) would be rounded to a grid comparable to its point spacing, although the file holds
  *  the coordinates as double. Everything the tools compute from positions is translation
- *  invariant, so they compute relative to this origin instead: the centre of the bounding box of
- *  the finite points, rounded to a multiple of g, the smallest power of two at least the box's
- *  largest side E. Then every coordinate relative to it is at most 1.5 E in magnitude, the rounding
- *  to float is relative to the cloud's size instead of its distance, and a cloud whose box lies
- *  around the origin (|centre| < g / 2 on every axis) gets exactly 0: its results do not change by
- *  a bit. The subtraction of such an origin is exact in double wherever float could resolve the
- *  difference.
+ *  invariant, so they compute relative to this origin instead. Per axis: 0 when the centre c of
+ *  the finite points' bounding box is within 2 g of 0, g the smallest power of two at least the
+ *  box's largest side E; else c rounded to a multiple of g. On a moved axis every coordinate has
+ *  |p| > 1.5 g > g >= |p - origin| (half the box's side plus half of g), so float's quantum at p - origin is
+ *  at most the one at p: nothing is lost, not even for a file that stores float (its values shift
+ *  exactly), and the rounding becomes relative to the cloud's size instead of its distance. A cloud
+ *  around, at or near the origin (a box [0, 1]^3, say) gets exactly 0: its results do not change.
  *  \param[in] points 3 x N, input units; NaN columns ignored
  *  \return input units; 0 without two distinct finite points or when the box is not finite */
 inline Eigen::Vector3d
@@ -610,9 +618,12 @@ floatOrigin(const Eigen::Matrix3Xd& points)
   if (!(extent > 0.0) || !std::isfinite(extent) || !(0.5 * (lo + hi)).allFinite())
     return Eigen::Vector3d::Zero(); // nothing to resolve: no point, one position, or no finite box
   const double grid = std::exp2(std::ceil(std::log2(extent)));
-  Eigen::Vector3d origin;
-  for (int a = 0; a < 3; ++a)
-    origin(a) = grid * std::round(0.5 * (lo(a) + hi(a)) / grid);
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  for (int a = 0; a < 3; ++a) {
+    const double centre = 0.5 * (lo(a) + hi(a));
+    if (std::abs(centre) > 2.0 * grid)
+      origin(a) = grid * std::round(centre / grid);
+  }
   return origin.allFinite() ? origin : Eigen::Vector3d::Zero();
 }
 
@@ -640,15 +651,32 @@ coordinateToFloat(double v, std::size_t point, float& out, std::string& error)
   return true;
 }
 
+/** \brief One coordinate v - o as float: v itself must pass coordinateToFloat (the message names
+ *  the value in the file), and v - o, computed in double, is rounded to float; a difference below
+ *  float's normal range is far below the cloud's own resolution there and becomes 0. */
+inline bool
+shiftedCoordinateToFloat(double v, double o, std::size_t point, float& out, std::string& error)
+{
+  if (!coordinateToFloat(v, point, out, error))
+    return false;
+  if (o == 0.0)
+    return true;
+  const double shifted = v - o;
+  out = std::abs(shifted) < static_cast<double>(std::numeric_limits<float>::min()) ? 0.0f
+                                                                                    : static_cast<float>(shifted);
+  return true;
+}
+
 /** \brief (x, y, z) - origin of point `point` into q (any PCL point type), each through
- *  coordinateToFloat; the subtraction is in double, before the rounding to float. */
+ *  shiftedCoordinateToFloat. */
 template <typename PointT>
 inline bool
 setCoordinates(double x, double y, double z, const Eigen::Vector3d& origin, std::size_t point, PointT& q,
                std::string& error)
 {
-  return coordinateToFloat(x - origin(0), point, q.x, error) && coordinateToFloat(y - origin(1), point, q.y, error) &&
-         coordinateToFloat(z - origin(2), point, q.z, error);
+  return shiftedCoordinateToFloat(x, origin(0), point, q.x, error) &&
+         shiftedCoordinateToFloat(y, origin(1), point, q.y, error) &&
+         shiftedCoordinateToFloat(z, origin(2), point, q.z, error);
 }
 
 } // namespace detail
@@ -721,13 +749,15 @@ toPointNormal(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointNormal
 
 namespace detail {
 
-/** \brief Store v at p as integer type T if v is finite, integral and in T's range. */
+/** \brief Store v at p as integer type T if v is finite, integral and in T's range. The upper
+ *  bound is max + 1 exclusive: for 64-bit T, max rounds up to 2^63 (2^64) in double, so
+ *  `v <= max` would let 2^63 through, whose conversion is undefined. */
 template <typename T>
 inline bool
 storeInteger(double v, std::uint8_t* p)
 {
   if (!(std::isfinite(v) && v == std::floor(v) && v >= static_cast<double>(std::numeric_limits<T>::min()) &&
-        v <= static_cast<double>(std::numeric_limits<T>::max())))
+        v < static_cast<double>(std::numeric_limits<T>::max()) + 1.0))
     return false;
   const T x = static_cast<T>(v);
   std::memcpy(p, &x, sizeof(T)); // memcpy: PCD data need not be aligned for T
@@ -752,6 +782,15 @@ storeAs(std::uint8_t datatype, double v, std::uint8_t* p)
   case pcl::PCLPointField::UINT16: return storeInteger<std::uint16_t>(v, p);
   case pcl::PCLPointField::INT32: return storeInteger<std::int32_t>(v, p);
   case pcl::PCLPointField::UINT32: return storeInteger<std::uint32_t>(v, p);
+  case pcl::PCLPointField::INT64: return storeInteger<std::int64_t>(v, p);
+  case pcl::PCLPointField::UINT64: return storeInteger<std::uint64_t>(v, p);
+  case pcl::PCLPointField::BOOL: {
+    if (!(v == 0.0 || v == 1.0))
+      return false;
+    const std::uint8_t x = v == 1.0 ? 1 : 0;
+    std::memcpy(p, &x, 1);
+    return true;
+  }
   default: return false;
   }
 }
@@ -767,6 +806,9 @@ datatypeName(std::uint8_t datatype)
   case pcl::PCLPointField::UINT16: return "U2";
   case pcl::PCLPointField::INT32: return "I4";
   case pcl::PCLPointField::UINT32: return "U4";
+  case pcl::PCLPointField::INT64: return "I8";
+  case pcl::PCLPointField::UINT64: return "U8";
+  case pcl::PCLPointField::BOOL: return "B1";
   case pcl::PCLPointField::FLOAT32: return "F4";
   case pcl::PCLPointField::FLOAT64: return "F8";
   default: return "unknown";
@@ -981,19 +1023,21 @@ asciiValueFits(const std::string& token, std::uint8_t datatype)
     return end == begin + token.size() && !token.empty(); // overflow to inf is PCL's reading too
   }
   const bool is_signed = datatype == pcl::PCLPointField::INT8 || datatype == pcl::PCLPointField::INT16 ||
-                         datatype == pcl::PCLPointField::INT32;
+                         datatype == pcl::PCLPointField::INT32 || datatype == pcl::PCLPointField::INT64;
   const std::size_t bytes = datatypeSize(datatype);
   if (bytes == 0 || token.empty())
     return false;
   if (is_signed) {
     const long long v = std::strtoll(begin, &end, 10);
-    const long long hi = (1LL << (8 * bytes - 1)) - 1;
+    const long long hi = bytes >= 8 ? std::numeric_limits<long long>::max() : (1LL << (8 * bytes - 1)) - 1;
     return end == begin + token.size() && errno != ERANGE && v >= -hi - 1 && v <= hi;
   }
   if (token[0] == '-')
     return token == "-0";
   const unsigned long long v = std::strtoull(begin, &end, 10);
-  const unsigned long long hi = bytes >= 8 ? ~0ULL : (1ULL << (8 * bytes)) - 1;
+  const unsigned long long hi = datatype == pcl::PCLPointField::BOOL ? 1ULL
+                                : bytes >= 8                        ? ~0ULL
+                                                                    : (1ULL << (8 * bytes)) - 1;
   return end == begin + token.size() && errno != ERANGE && v <= hi;
 }
 
@@ -1083,9 +1127,9 @@ loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error,
     return false;
   }
   for (const pcl::PCLPointField& field : header.fields)
-    if (detail::datatypeName(field.datatype) == "unknown") { // PCL reads e.g. "TYPE D" or "SIZE 3" as datatype 0
+    if (datatypeSize(field.datatype) == 0) { // PCL's reading of e.g. "TYPE D" or "SIZE 3"
       error = path + ": invalid PCD header (field " + oneLine(field.name) +
-              " has a TYPE and SIZE PCD does not define: F 4 or 8, I or U 1, 2 or 4)";
+              " has a TYPE and SIZE PCD does not define: F 4 or 8, I or U 1, 2, 4 or 8, B 1)";
       return false;
     }
   if (header.point_step == 0) {
@@ -2030,6 +2074,7 @@ struct BuiltOperator
   bool used_input_normals = false;                    ///< false: PCA normals were estimated
   /// floatOrigin() of the input: PointLaplacian got x, y, z minus this (op.points have it added back)
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  CurvatureResolution curvature; ///< curvatureResolution(op) (no samples for operators without a heat time)
 };
 
 namespace detail {
@@ -2088,43 +2133,63 @@ buildOperatorWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
 
 } // namespace detail
 
+/** \brief The largest coordinate magnitudes that float rounds, for warnIfCoordinatesAreCoarse:
+ *  taken before the operator is built, so the 3 x N matrix need not live through the assembly. */
+struct CoordinateMagnitudes
+{
+  double in_float_file = 0.0; ///< max |p_a| over the axes the file itself stores as float (input units)
+  double held = 0.0;          ///< max |p_a - origin_a| over all axes: what PCL's float point types hold
+};
+
+/** \brief CoordinateMagnitudes of the finite points of a loaded cloud (NaN columns ignored).
+ *  \param[in] cloud the input as loaded (the types of its x, y, z fields)
+ *  \param[in] points 3 x N, input units
+ *  \param[in] origin what is subtracted before the float cast (floatOrigin()) */
+inline CoordinateMagnitudes
+coordinateMagnitudes(const pcl::PCLPointCloud2& cloud, const Eigen::Matrix3Xd& points, const Eigen::Vector3d& origin)
+{
+  bool float_axis[3] = {false, false, false};
+  const char* names[3] = {"x", "y", "z"};
+  for (int a = 0; a < 3; ++a) {
+    const int f = fieldIndex(cloud, names[a]);
+    float_axis[a] = f >= 0 && cloud.fields[f].datatype == pcl::PCLPointField::FLOAT32;
+  }
+  CoordinateMagnitudes m;
+  for (Eigen::Index i = 0; i < points.cols(); ++i)
+    if (points.col(i).allFinite())
+      for (int a = 0; a < 3; ++a) {
+        if (float_axis[a])
+          m.in_float_file = std::max(m.in_float_file, std::abs(points(a, i)));
+        m.held = std::max(m.held, std::abs(points(a, i) - origin(a)));
+      }
+  return m;
+}
+
 /** \brief Warn when float coordinates are too coarse for the sampling. Float's spacing at |p| is
  *  about |p| 2^-23, so a coordinate rounded to float far from the origin lies on a grid that may be
  *  comparable to the point spacing h. Measured on a 1,000-point unit sphere moved away from the
  *  origin (float file): lambda_1 off by 7.6e-5 at a quantum of 0.9 % of h (|p| = 1e4), 7e-4 at 7 %
- *  (1e5), 3.7 % at 56 % (1e6); warned from 5 %. Two roundings count: the file's own, when it stores
- *  a coordinate as float (at |p|, done before the tools see it), and PCL's point types' (at
+ *  (1e5), 3.7 % at 56 % (1e6); warned from 5 %. Two roundings count: the file's own, where it
+ *  stores an axis as float (at |p|, done before the tools see it), and PCL's point types' (at
  *  |p - origin|, the tools subtract floatOrigin() in double first), which only a cloud spanning
- *  some 4e5 point spacings reaches.
- *  \param[in] cloud the input as loaded (the types of its x, y, z fields)
- *  \param[in] points 3 x N, input units (NaN columns ignored)
- *  \param[in] origin what was subtracted before the float cast
+ *  some 4e5 point spacings reaches, whatever its storage.
+ *  \param[in] magnitudes coordinateMagnitudes() of the input
  *  \param[in] spacing h, input units */
 inline void
-warnIfCoordinatesAreCoarse(const pcl::PCLPointCloud2& cloud, const Eigen::Matrix3Xd& points,
-                           const Eigen::Vector3d& origin, double spacing)
+warnIfCoordinatesAreCoarse(const CoordinateMagnitudes& magnitudes, double spacing)
 {
-  bool file_holds_float = false;
-  for (const pcl::PCLPointField& f : cloud.fields)
-    if ((f.name == "x" || f.name == "y" || f.name == "z") && f.datatype == pcl::PCLPointField::FLOAT32)
-      file_holds_float = true;
-  double largest_in_file = 0.0, largest_held = 0.0;
-  for (Eigen::Index i = 0; i < points.cols(); ++i)
-    if (points.col(i).allFinite()) {
-      largest_in_file = std::max(largest_in_file, points.col(i).cwiseAbs().maxCoeff());
-      largest_held = std::max(largest_held, (points.col(i) - origin).cwiseAbs().maxCoeff());
-    }
   const auto floatQuantum = [](double magnitude) {
     const float stored = static_cast<float>(magnitude);
     return static_cast<double>(std::nextafter(stored, std::numeric_limits<float>::infinity()) - stored);
   };
-  const bool file_is_coarser = file_holds_float && largest_in_file > largest_held;
-  const double largest = file_is_coarser ? largest_in_file : largest_held;
+  const bool file_is_coarser = magnitudes.in_float_file > magnitudes.held;
+  const double largest = file_is_coarser ? magnitudes.in_float_file : magnitudes.held;
   const double quantum = floatQuantum(largest);
   if (spacing > 0.0 && quantum > 0.05 * spacing)
     pcl::console::print_warn("Warning: coordinates up to %.6g %s float, to %.3g, %.0f %% of the point spacing h = %.3g; "
                              "eigenvalue errors grow with it (a unit sphere: 0.07 %% at 7 %%, 3.7 %% at 56 %%): %s\n",
-                             largest, file_is_coarser ? "are stored in the file as" : "from the cloud's centre are held as",
+                             largest,
+                             file_is_coarser ? "are stored in the file as" : "(relative to an origin near the cloud) are held as",
                              quantum, 100.0 * quantum / spacing, spacing,
                              file_is_coarser ? "store x, y, z as double, or subtract the centroid before storing them"
                                              : "the cloud spans too many point spacings for float (PCL's point types)");
@@ -2160,16 +2225,16 @@ warnIfMostCellsAreInvalid(const std::array<std::size_t, kCellStatusCount>& statu
 }
 
 /** \brief Warn when the heat kernel is wide against the surface's radius of curvature: the median
- *  of sqrt(t) kappa_max (curvatureResolution) above kUnresolvedCurvature, where eigenvalues and
- *  L f carry errors of a few percent or more (a thin tube sampled with ~16 points around: 3.6-8.4 %).
- *  Nothing for operators without a heat time. */
+ *  of sqrt(t) kappa_max (curvatureResolution) above kUnresolvedCurvature, where even the
+ *  extrapolated eigenvalues carry errors of a few percent or more (a thin tube sampled with ~16
+ *  points around: 0.38, 3.6-8.4 %); L f, which nothing extrapolates, carries an O(t kappa^2) bias
+ *  below it too (docs/OPERATOR.md). Nothing for operators without a heat time (no samples). */
 inline void
-warnIfCurvatureIsUnresolved(const LaplaceOperator& op)
+warnIfCurvatureIsUnresolved(const CurvatureResolution& r)
 {
-  const CurvatureResolution r = curvatureResolution(op);
   if (r.samples > 0 && r.median > kUnresolvedCurvature)
     pcl::console::print_warn("Warning: the surface curves faster than the heat kernel resolves: sqrt(t) x curvature "
-                             "is %.2f at the median point (above %.2f; a thin tube with 16 points around it has 0.39 and "
+                             "is %.2f at the median point (above %.2f; a thin tube with 16 points around it has 0.38 and "
                              "eigenvalues 3.6-8.4 %% off): more points across the most curved parts help\n",
                              r.median, kUnresolvedCurvature);
 }
@@ -2186,12 +2251,16 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
               BuiltOperator& out, std::string& error)
 {
   out.used_input_normals = hasNormals(cloud2) && !c.estimate_normals;
-  Eigen::Matrix3Xd points;
-  if (!toMatrix3Xd(cloud2, points, error)) {
-    error = in_path + ": " + error;
-    return false;
+  CoordinateMagnitudes magnitudes;
+  {
+    Eigen::Matrix3Xd points; // freed before the assembly
+    if (!toMatrix3Xd(cloud2, points, error)) {
+      error = in_path + ": " + error;
+      return false;
+    }
+    out.origin = floatOrigin(points);
+    magnitudes = coordinateMagnitudes(cloud2, points, out.origin);
   }
-  out.origin = floatOrigin(points);
   bool ok = false;
   if (out.used_input_normals) {
     pcl::PointCloud<pcl::PointNormal>::Ptr pn(new pcl::PointCloud<pcl::PointNormal>);
@@ -2212,10 +2281,11 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
   if (!ok)
     return false;
   out.op.points.colwise() += out.origin; // positions in input units again (the operator is translation invariant)
+  out.curvature = curvatureResolution(out.op);
   if (!quiet) {
-    warnIfCoordinatesAreCoarse(cloud2, points, out.origin, out.op.parameters.spacing);
+    warnIfCoordinatesAreCoarse(magnitudes, out.op.parameters.spacing);
     warnIfMostCellsAreInvalid(out.status);
-    warnIfCurvatureIsUnresolved(out.op);
+    warnIfCurvatureIsUnresolved(out.curvature);
   }
   printStage(quiet, "areas (kNN, normals, cells)", out.seconds[0]);
   printStage(quiet, "parameters", out.seconds[1]);

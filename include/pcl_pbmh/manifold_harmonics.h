@@ -87,8 +87,12 @@ public:
         return false;
       }
       laplacian_.setInputCloud(this->input_);
+      // This object's indices, whatever they are now: a subset set earlier and cleared since
+      // (setIndices(nullptr)) must not stay in the PointLaplacian, which would refuse it again.
       if (this->indices_ && !this->fake_indices_)
         laplacian_.setIndices(this->indices_);
+      else
+        laplacian_.setIndices(pcl::IndicesPtr());
       auto built = std::make_shared<LaplaceOperator>();
       if (!laplacian_.compute(*built)) {
         last_error_ = laplacian_.getLastError();

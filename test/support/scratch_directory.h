@@ -32,10 +32,16 @@ public:
   }
   ~ScratchDirectory()
   {
-    // Tests take permissions away to provoke write errors: give them back so removal works.
+    // Tests take permissions away to provoke write errors: give them back (to the directory and
+    // every directory inside it) so removal works.
+    namespace fs = std::filesystem;
     std::error_code ec;
-    std::filesystem::permissions(path_, std::filesystem::perms::owner_all, std::filesystem::perm_options::add, ec);
-    std::filesystem::remove_all(path_, ec);
+    fs::permissions(path_, fs::perms::owner_all, fs::perm_options::add, ec);
+    for (auto it = fs::recursive_directory_iterator(path_, ec); !ec && it != fs::recursive_directory_iterator();
+         it.increment(ec))
+      if (it->is_directory(ec) && !it->is_symlink(ec))
+        fs::permissions(it->path(), fs::perms::owner_all, fs::perm_options::add, ec);
+    fs::remove_all(path_, ec);
   }
   ScratchDirectory(const ScratchDirectory&) = delete;
   ScratchDirectory&
