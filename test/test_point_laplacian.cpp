@@ -593,3 +593,27 @@ TEST(PointLaplacian, LocalHeatTimeFollowsADensityJump)
   explicit_t.setHeatTime(g.parameters.t);
   EXPECT_EQ(defaultOperator(cloud, &explicit_t).heat_time_scale.size(), 0);
 }
+
+TEST(PointLaplacian, AKernelThatCouplesNoTwoPointsIsAnError)
+{
+  // t = 1e-12 on the unit sphere (h = 0.11): delta = 7e-6, below every distance between points.
+  // The operator would be S = 0 (no Laplacian); it is refused with the reason, for every type.
+  const Cloud::Ptr cloud = positions(makeSphere(1000, Sampling::kFibonacci));
+  for (const OperatorType type : {OperatorType::kPbmhb, OperatorType::kBelkinSymmetrized, OperatorType::kGraphKirchhoff}) {
+    SCOPED_TRACE(operatorTypeName(type));
+    PointLaplacian<pcl::PointXYZ> laplacian;
+    laplacian.setInputCloud(cloud);
+    laplacian.setOperatorType(type);
+    laplacian.setHeatTime(1e-12);
+    LaplaceOperator op;
+    EXPECT_FALSE(laplacian.compute(op));
+    EXPECT_NE(laplacian.getLastError().find("couples no two points"), std::string::npos) << laplacian.getLastError();
+    EXPECT_EQ(op.size(), 0);
+  }
+  // The smallest t that couples the nearest neighbours still builds.
+  PointLaplacian<pcl::PointXYZ> narrow;
+  narrow.setInputCloud(cloud);
+  narrow.setHeatTime(1e-3); // delta = 0.22, twice h
+  LaplaceOperator op;
+  EXPECT_TRUE(narrow.compute(op)) << narrow.getLastError();
+}

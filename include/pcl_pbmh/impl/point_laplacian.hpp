@@ -207,6 +207,24 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
       op.parameters = parameters;
     }
     stage_seconds_[2] = std::chrono::duration<double>(Clock::now() - start).count();
+    // A cutoff below every distance between points (an explicit t or delta far too small) leaves
+    // S without one off-diagonal entry: no Laplacian at all, which would surface only later and
+    // obscurely (a solver's "no positive diagonal"). The scan stops at the first coupled column.
+    bool couples = op.stiffness.cols() < 2;
+    for (Eigen::Index c = 0; c < op.stiffness.outerSize() && !couples; ++c)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(op.stiffness, c); it; ++it)
+        if (it.row() != c && it.value() != 0.0) {
+          couples = true;
+          break;
+        }
+    if (!couples) {
+      op = LaplaceOperator();
+      std::ostringstream message;
+      message << "the operator couples no two points: the cutoff delta = " << parameters.delta
+              << " is below the distance between any two of them (spacing h = " << h
+              << "); use a larger t or delta";
+      return fail(message.str());
+    }
     progress("assembly", 1.0);
     op.point_indices = std::move(rows);
     op.cloud_size = static_cast<int>(cloud_size);
