@@ -596,24 +596,35 @@ TEST(PointLaplacian, LocalHeatTimeFollowsADensityJump)
 
 TEST(PointLaplacian, AKernelThatCouplesNoTwoPointsIsAnError)
 {
-  // t = 1e-12 on the unit sphere (h = 0.11): delta = 7e-6, below every distance between points.
-  // The operator would be S = 0 (no Laplacian); it is refused with the reason, for every type.
+  // t = 1e-12 on the unit sphere (h = 0.11): delta = 7e-6, below every distance between points;
+  // t = 1e-6 with delta = 1: the kernel exp(-d^2 / 4t) underflows to 0 at every neighbour. The
+  // operator would be S = 0 (no Laplacian); it is refused with the reason, for every type, and
+  // the output operator is left empty.
   const Cloud::Ptr cloud = positions(makeSphere(1000, Sampling::kFibonacci));
-  for (const OperatorType type : {OperatorType::kPbmhb, OperatorType::kBelkinSymmetrized, OperatorType::kGraphKirchhoff}) {
+  const LaplaceOperator valid = defaultOperator(cloud);
+  const OperatorType types[] = {OperatorType::kPbmhb,          OperatorType::kBelkin,
+                                OperatorType::kBelkinSymmetrized, OperatorType::kGraphNormalized,
+                                OperatorType::kGraphKirchhoff,  OperatorType::kGraphTutte};
+  for (const OperatorType type : types) {
     SCOPED_TRACE(operatorTypeName(type));
     PointLaplacian<pcl::PointXYZ> laplacian;
     laplacian.setInputCloud(cloud);
     laplacian.setOperatorType(type);
     laplacian.setHeatTime(1e-12);
-    LaplaceOperator op;
+    LaplaceOperator op = valid;
     EXPECT_FALSE(laplacian.compute(op));
     EXPECT_NE(laplacian.getLastError().find("couples no two points"), std::string::npos) << laplacian.getLastError();
     EXPECT_EQ(op.size(), 0);
   }
-  // The smallest t that couples the nearest neighbours still builds.
+  PointLaplacian<pcl::PointXYZ> vanishing;
+  vanishing.setInputCloud(cloud);
+  vanishing.setHeatTime(1e-6, 1.0);
+  LaplaceOperator op;
+  EXPECT_FALSE(vanishing.compute(op));
+  EXPECT_NE(vanishing.getLastError().find("couples no two points"), std::string::npos) << vanishing.getLastError();
+  // A narrow kernel that still reaches the nearest neighbours builds.
   PointLaplacian<pcl::PointXYZ> narrow;
   narrow.setInputCloud(cloud);
   narrow.setHeatTime(1e-3); // delta = 0.22, twice h
-  LaplaceOperator op;
   EXPECT_TRUE(narrow.compute(op)) << narrow.getLastError();
 }

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -609,6 +610,25 @@ TEST(ToolCommonFields, SixtyFourBitAndBoolFieldsAreReadAndKept)
   EXPECT_EQ(back.data, c2.data);
   ASSERT_TRUE(getFieldAsDouble(back, "t", t, error)) << error;
   EXPECT_EQ(t[2], 1734660000125.0);
+
+  // Beyond 2^53 PCL's ASCII reader (atof) rounds and wraps; loadCloud parses those tokens itself.
+  std::ofstream(dir.file("big.pcd")) << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z t n\nSIZE 4 4 4 8 8\nTYPE F F F U I\n"
+                                        "COUNT 1 1 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 3\nDATA ascii\n"
+                                        "0 0 0 9007199254740993 9223372036854775807\n"
+                                        "1 0 0 18446744073709551615 -9223372036854775808\n"
+                                        "0 1 0 1734660000123456789 -9007199254740993\n";
+  ASSERT_TRUE(loadCloud(dir.file("big.pcd"), back, error)) << error;
+  const auto value = [&](const char* name, std::size_t point) {
+    std::uint64_t bits = 0;
+    std::memcpy(&bits, &back.data[point * back.point_step + back.fields[fieldIndex(back, name)].offset], 8);
+    return bits;
+  };
+  EXPECT_EQ(value("t", 0), 9007199254740993ULL);
+  EXPECT_EQ(value("t", 1), 18446744073709551615ULL);
+  EXPECT_EQ(value("t", 2), 1734660000123456789ULL);
+  EXPECT_EQ(static_cast<std::int64_t>(value("n", 0)), std::numeric_limits<std::int64_t>::max());
+  EXPECT_EQ(static_cast<std::int64_t>(value("n", 1)), std::numeric_limits<std::int64_t>::min());
+  EXPECT_EQ(static_cast<std::int64_t>(value("n", 2)), -9007199254740993LL);
 
   std::ofstream(dir.file("type_d.pcd")) << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE D F F\n"
                                            "COUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n";

@@ -282,6 +282,46 @@ TEST(VoronoiArea, FibonacciSphereTotalArea)
   }
 }
 
+TEST(VoronoiArea, NeighbourhoodsFarFromFlatAreMeasured)
+{
+  // Surface variation of the PCA neighbourhoods, median: small for the default k, ~0.05 for a
+  // radius of a hemisphere (areas still right), 1/3 for a radius spanning the whole sphere (the
+  // normals are arbitrary, the total area 41 % high): above kCurvedNeighbourhoodVariation.
+  const Cloud::Ptr c = fibonacciSphere(4000);
+  const auto variation = [&](double radius, double* total) {
+    Estimator est;
+    est.setInputCloud(c);
+    if (radius > 0.0)
+      est.setRadiusSearch(radius);
+    Areas out;
+    est.compute(out);
+    *total = est.getTotalArea();
+    return est.getMedianSurfaceVariation();
+  };
+  double total = 0.0;
+  const double by_k = variation(0.0, &total);
+  EXPECT_LT(by_k, 0.01);
+  EXPECT_NEAR(total, 4.0 * M_PI, 0.002 * 4.0 * M_PI);
+  const double hemisphere = variation(1.0, &total);
+  EXPECT_LT(hemisphere, pcl_pbmh::kCurvedNeighbourhoodVariation);
+  EXPECT_GT(hemisphere, 10.0 * by_k);
+  EXPECT_NEAR(total, 4.0 * M_PI, 0.002 * 4.0 * M_PI);
+  const double whole = variation(2.5, &total);
+  EXPECT_GT(whole, pcl_pbmh::kCurvedNeighbourhoodVariation);
+  EXPECT_NEAR(whole, 1.0 / 3.0, 0.01);
+  EXPECT_GT(total, 1.2 * 4.0 * M_PI);
+  // Given normals: nothing estimated, nothing measured.
+  Estimator with_normals;
+  with_normals.setInputCloud(c);
+  pcl::PointCloud<pcl::Normal>::Ptr radial(new pcl::PointCloud<pcl::Normal>);
+  for (const auto& p : *c)
+    radial->push_back(pcl::Normal(p.x, p.y, p.z));
+  with_normals.setInputNormals(radial);
+  Areas out;
+  with_normals.compute(out);
+  EXPECT_TRUE(std::isnan(with_normals.getMedianSurfaceVariation()));
+}
+
 TEST(VoronoiArea, RandomSphereTotalAreaAndCertification)
 {
   const AreaRun r = run(randomSphere(16000, 7));
@@ -1001,6 +1041,18 @@ TEST_F(VoronoiAreaTool, DoubleCoordinatesFarFromTheOriginKeepTheirPrecision)
     facing_the_centre += n.dot(radial) < 0.0 ? 1 : 0;
   }
   EXPECT_EQ(facing_the_centre, far.size());
+}
+
+TEST_F(VoronoiAreaTool, NeighbourhoodsFarFromFlatAreWarned)
+{
+  const Cloud::Ptr c = fibonacciSphere(4000);
+  ASSERT_EQ(pcl::io::savePCDFileBinary(path("in.pcd"), *c), 0);
+  ToolRun r = runTool(path("in.pcd") + " " + path("out.pcd") + " -radius 2.5");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("far from flat (median surface variation 0.333"), std::string::npos) << r.output;
+  r = runTool(path("in.pcd") + " " + path("out.pcd"));
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(r.output.find("far from flat"), std::string::npos) << r.output;
 }
 
 TEST_F(VoronoiAreaTool, FailuresAreOneLineAndNonZero)

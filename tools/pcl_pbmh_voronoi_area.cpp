@@ -185,6 +185,12 @@ main(int argc, char** argv)
   }
   if (areas.size() != xyz->size())
     return fail(in_path + ": the areas could not be computed (see the message above)");
+  // The library's warning is silenced with its other messages (ScopedVerbosity above): ours.
+  if (!common.quiet && est.getMedianSurfaceVariation() > kCurvedNeighbourhoodVariation)
+    pcl::console::print_warn("Warning: the neighbourhoods of the estimated normals are far from flat (median surface "
+                             "variation %.3g, above %.2g): -k or -radius is large for the surface's curvature, or "
+                             "the points are no surface; normals and areas are unreliable\n",
+                             est.getMedianSurfaceVariation(), kCurvedNeighbourhoodVariation);
 
   timer.start("save");
   const std::size_t n = areas.size();

@@ -562,7 +562,7 @@ getFieldAsDouble(const pcl::PCLPointCloud2& cloud,
     case pcl::PCLPointField::UINT16: { std::uint16_t x; std::memcpy(&x, p, 2); v = x; break; }
     case pcl::PCLPointField::INT32: { std::int32_t x; std::memcpy(&x, p, 4); v = x; break; }
     case pcl::PCLPointField::UINT32: { std::uint32_t x; std::memcpy(&x, p, 4); v = x; break; }
-    // 64-bit integers: exact up to 2^53 (timestamps in ns round to 2^-52 of their value)
+    // 64-bit integers: exact up to 2^53 (larger ones, e.g. timestamps in ns, round to 2^-53 of their value)
     case pcl::PCLPointField::INT64: { std::int64_t x; std::memcpy(&x, p, 8); v = static_cast<double>(x); break; }
     case pcl::PCLPointField::UINT64: { std::uint64_t x; std::memcpy(&x, p, 8); v = static_cast<double>(x); break; }
     case pcl::PCLPointField::FLOAT32: { float x; std::memcpy(&x, p, 4); v = x; break; }
@@ -825,9 +825,9 @@ datatypeName(std::uint8_t datatype)
  * \param[in] names F field names (e.g. "h0", "h1", "area"); a name that already exists is replaced
  * \param[in] values N x F matrix, row i = point i (N = width x height of the cloud). Doubles hold
  *            every value of every PCD type exactly (32-bit integers included)
- * \param[in] datatype any pcl::PCLPointField type: FLOAT32 (values rounded), FLOAT64, or an integer
- *            type (INT8 ... UINT32), for which every value must be integral and in range (status
- *            codes, counts); NaN does not fit an integer field
+ * \param[in] datatype any pcl::PCLPointField type: FLOAT32 (values rounded), FLOAT64, an integer
+ *            type (INT8 ... UINT64), for which every value must be integral and in range (status
+ *            codes, counts), or BOOL (0 or 1); NaN does not fit an integer field
  * \param[out] error one-line reason on failure (cloud unchanged)
  */
 inline bool
@@ -1141,6 +1141,7 @@ loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error,
     return false;
   }
   const std::uint64_t available = file_size - data_idx;
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> exact_64bit_values; // (byte in data, value bits), ASCII only
   // n <= file size first, so the products below cannot overflow (point_step < 2^32).
   if (data_type == 0) {
     // ASCII: every point needs at least one character and a separator.
@@ -1151,11 +1152,16 @@ loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error,
     // PCL's ASCII reader accepts a last line with missing values (a file cut mid-line) and fills
     // the rest with zeros, reads a value that is not a number ("abc", "1.5.6") as 0 or its valid
     // prefix, wraps an integer outside its type, and ignores lines beyond POINTS: every data line
-    // is checked here, its count of values and each value against its field's type.
+    // is checked here, its count of values and each value against its field's type. It also reads
+    // 64-bit integers through atof (PCL 1.13's copyStringValue): 2^53 + 1 rounds, 2^64 - 1 wraps to
+    // 0; their tokens are parsed here and written over PCL's values after its read.
     std::vector<std::uint8_t> token_type;
+    std::vector<std::uint32_t> token_offset; // byte offset of the token's value in a point
     for (const auto& f : header.fields)
-      for (std::uint32_t c = 0; c < std::max<std::uint32_t>(f.count, 1); ++c)
+      for (std::uint32_t c = 0; c < std::max<std::uint32_t>(f.count, 1); ++c) {
         token_type.push_back(f.datatype);
+        token_offset.push_back(f.offset + c * static_cast<std::uint32_t>(datatypeSize(f.datatype)));
+      }
     const std::size_t values_per_point = token_type.size();
     std::ifstream in(path, std::ios::binary);
     in.seekg(static_cast<std::streamoff>(data_idx));
@@ -1191,6 +1197,16 @@ loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error,
                   std::to_string(t + 1) + " '" + oneLine(value.substr(0, 32)) + "' is not a " +
                   detail::datatypeName(token_type[t]) + " number)";
           return false;
+        }
+        if (token_type[t] == pcl::PCLPointField::INT64 || token_type[t] == pcl::PCLPointField::UINT64) {
+          std::uint64_t bits = 0;
+          if (token_type[t] == pcl::PCLPointField::INT64) {
+            const long long v = std::strtoll(value.c_str(), nullptr, 10);
+            std::memcpy(&bits, &v, 8);
+          }
+          else
+            bits = std::strtoull(value.c_str(), nullptr, 10); // "-0" is 0
+          exact_64bit_values.push_back({lines * header.point_step + token_offset[t], bits});
         }
       }
       ++lines;
@@ -1263,6 +1279,9 @@ loadCloud(const std::string& path, pcl::PCLPointCloud2& out, std::string& error,
     error = path + ": corrupt PCD file (" + layout_error + ")";
     return false;
   }
+  for (const auto& [byte, bits] : exact_64bit_values)
+    if (byte + 8 <= cloud.data.size())
+      std::memcpy(&cloud.data[byte], &bits, 8);
   out = std::move(cloud);
   if (pose) {
     pose->origin = origin;

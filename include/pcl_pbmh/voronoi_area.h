@@ -252,6 +252,16 @@ isUsableNormal(const NormalT& n)
  * sampling and far from the chaining. */
 constexpr double kMaxDuplicateTolerance = 0.1;
 
+/** \brief Median surface variation lambda_0 / (lambda_0 + lambda_1 + lambda_2) of the estimated
+ * normals' neighbourhoods above which VoronoiAreaEstimation warns that they are far from flat, so
+ * that the PCA normals, and the tangent cells built on them, are unreliable (0 on a plane, 1/3 for
+ * an isotropic neighbourhood). Measured on a 4,000-point unit sphere: the default k gives 0.0016;
+ * setRadiusSearch(1.0), a neighbourhood of a whole hemisphere, 0.048 with the total area still
+ * right (12.5654 for 4 pi); setRadiusSearch(2.5), the whole sphere, 0.333 with total area 17.7 and
+ * normals off by up to 90 degrees. A thin tube with 8 points around it gives 0.12 (its operator is
+ * tens of percent off), with 12 around 0.062. */
+constexpr double kCurvedNeighbourhoodVariation = 0.1;
+
 /** \brief Area of each point's Voronoi cell in its estimated tangent plane (paper sections 3.3
  * step 2 and 5.6): the mass B_ii of the PB-MHB operator.
  *
@@ -525,6 +535,16 @@ public:
   {
     return normals_estimated_;
   }
+  /** \brief Median over the finite points of the surface variation of the last compute()'s
+   * estimated normals (getNormals() curvature); NaN when normals were given (even if some were
+   * re-estimated). Above kCurvedNeighbourhoodVariation compute() warns (PCL_WARN): the
+   * neighbourhood (k or radius) is large against the surface's curvature, or the points are no
+   * surface, and normals and areas are unreliable. */
+  double
+  getMedianSurfaceVariation() const
+  {
+    return median_surface_variation_;
+  }
 
 protected:
   using Base::normals_;
@@ -610,6 +630,7 @@ private:
   std::size_t grown_count_ = 0;
   std::size_t recomputed_normal_count_ = 0;
   bool normals_estimated_ = false;
+  double median_surface_variation_ = std::numeric_limits<double>::quiet_NaN();
   typename NormalCloud::Ptr used_normals_;
 
 public:

@@ -207,7 +207,8 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
       op.parameters = parameters;
     }
     stage_seconds_[2] = std::chrono::duration<double>(Clock::now() - start).count();
-    // A cutoff below every distance between points (an explicit t or delta far too small) leaves
+    // An explicit t or delta far too small (a cutoff below every distance between points, or a
+    // kernel exp(-d^2 / 4t) that underflows to 0), or Belkin's operator without a triangle, leaves
     // S without one off-diagonal entry: no Laplacian at all, which would surface only later and
     // obscurely (a solver's "no positive diagonal"). The scan stops at the first coupled column.
     bool couples = op.stiffness.cols() < 2;
@@ -220,9 +221,10 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
     if (!couples) {
       op = LaplaceOperator();
       std::ostringstream message;
-      message << "the operator couples no two points: the cutoff delta = " << parameters.delta
-              << " is below the distance between any two of them (spacing h = " << h
-              << "); use a larger t or delta";
+      message << "the operator couples no two points (cutoff delta = " << parameters.delta << ", t = "
+              << parameters.t << ", spacing h = " << h
+              << "): delta below the distances between points, or a kernel that vanishes there (t far "
+                 "below h^2), or no triangles for Belkin's operator; use a larger t or delta";
       return fail(message.str());
     }
     progress("assembly", 1.0);

@@ -106,6 +106,7 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::initCompute()
   mean_valid_area_ = std::numeric_limits<double>::quiet_NaN();
   duplicate_count_ = grown_count_ = recomputed_normal_count_ = 0;
   normals_estimated_ = false;
+  median_surface_variation_ = std::numeric_limits<double>::quiet_NaN();
   used_normals_.reset(new NormalCloud);
 
   exact_tree_ = nullptr;
@@ -759,6 +760,23 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computeFeature(PointCloudOu
   output.is_dense = dense;
   used_normals_->is_dense = dense;
   normals_estimated_ = !normals_ || recomputed_normal_count_ > 0;
+  if (!normals_) {
+    std::vector<float> variation;
+    variation.reserve(rows);
+    for (const pcl::Normal& nn : *used_normals_)
+      if (std::isfinite(nn.curvature))
+        variation.push_back(nn.curvature);
+    if (!variation.empty()) {
+      const auto middle = variation.begin() + static_cast<std::ptrdiff_t>(variation.size() / 2);
+      std::nth_element(variation.begin(), middle, variation.end());
+      median_surface_variation_ = *middle;
+      if (median_surface_variation_ > kCurvedNeighbourhoodVariation)
+        PCL_WARN("[pcl_pbmh::VoronoiAreaEstimation::compute] the neighbourhoods of the estimated normals are far "
+                 "from flat (median surface variation %.3g, above %.2g): k or the radius is large for the "
+                 "surface's curvature, or the points are no surface; normals and areas are unreliable\n",
+                 median_surface_variation_, kCurvedNeighbourhoodVariation);
+    }
+  }
   if (progress_)
     progress_(1.0);
 }
