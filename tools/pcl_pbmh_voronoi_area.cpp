@@ -143,7 +143,7 @@ main(int argc, char** argv)
   // that double coordinates far from the origin keep their precision in PCL's float point types.
   const Eigen::Vector3d origin = floatOrigin(points);
   pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
-  if (!toPointXYZ(cloud2, *xyz, error, origin))
+  if (!toPointXYZ(points, cloud2.width, cloud2.height, *xyz, error, origin))
     return fail(in_path + ": " + error);
   const bool use_input_normals = hasNormals(cloud2) && !o.estimate_normals;
   pcl::PointCloud<pcl::PointNormal>::Ptr normals;

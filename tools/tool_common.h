@@ -681,16 +681,12 @@ setCoordinates(double x, double y, double z, const Eigen::Vector3d& origin, std:
 
 } // namespace detail
 
-/** \brief Convert to pcl::PointCloud<pcl::PointXYZ>, whatever the stored type of x, y, z
- *  (pcl::fromPCLPointCloud2 silently leaves fields of another type unset, e.g. double x).
- *  \param[in] origin subtracted from every point in double before the float cast (floatOrigin()) */
+/** \brief pcl::PointCloud<pcl::PointXYZ> of width x height points from x, y, z as a 3 x N matrix
+ *  (toMatrix3Xd()), each minus `origin` in double before the float cast (floatOrigin()). */
 inline bool
-toPointXYZ(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointXYZ>& out, std::string& error,
-           const Eigen::Vector3d& origin = Eigen::Vector3d::Zero())
+toPointXYZ(const Eigen::Matrix3Xd& p, std::uint32_t width, std::uint32_t height, pcl::PointCloud<pcl::PointXYZ>& out,
+           std::string& error, const Eigen::Vector3d& origin = Eigen::Vector3d::Zero())
 {
-  Eigen::Matrix3Xd p;
-  if (!toMatrix3Xd(cloud, p, error))
-    return false;
   out.clear();
   out.resize(static_cast<std::size_t>(p.cols()));
   bool dense = true;
@@ -700,10 +696,21 @@ toPointXYZ(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointXYZ>& out
       return false;
     dense = dense && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
   }
-  out.width = cloud.width;
-  out.height = cloud.height;
+  out.width = width;
+  out.height = height;
   out.is_dense = dense;
   return true;
+}
+
+/** \brief Convert to pcl::PointCloud<pcl::PointXYZ>, whatever the stored type of x, y, z
+ *  (pcl::fromPCLPointCloud2 silently leaves fields of another type unset, e.g. double x).
+ *  \param[in] origin subtracted from every point in double before the float cast (floatOrigin()) */
+inline bool
+toPointXYZ(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointXYZ>& out, std::string& error,
+           const Eigen::Vector3d& origin = Eigen::Vector3d::Zero())
+{
+  Eigen::Matrix3Xd p;
+  return toMatrix3Xd(cloud, p, error) && toPointXYZ(p, cloud.width, cloud.height, out, error, origin);
 }
 
 /** \brief Convert to pcl::PointCloud<pcl::PointNormal>; requires normal_x/y/z (curvature is copied
@@ -2271,6 +2278,7 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
 {
   out.used_input_normals = hasNormals(cloud2) && !c.estimate_normals;
   CoordinateMagnitudes magnitudes;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz;
   {
     Eigen::Matrix3Xd points; // freed before the assembly
     if (!toMatrix3Xd(cloud2, points, error)) {
@@ -2279,6 +2287,13 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
     }
     out.origin = floatOrigin(points);
     magnitudes = coordinateMagnitudes(cloud2, points, out.origin);
+    if (!out.used_input_normals) {
+      xyz.reset(new pcl::PointCloud<pcl::PointXYZ>);
+      if (!toPointXYZ(points, cloud2.width, cloud2.height, *xyz, error, out.origin)) {
+        error = in_path + ": " + error;
+        return false;
+      }
+    }
   }
   bool ok = false;
   if (out.used_input_normals) {
@@ -2289,14 +2304,8 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
     }
     ok = detail::buildOperatorWith<pcl::PointNormal, pcl::PointNormal>(pn, pn, c, quiet, out, error);
   }
-  else {
-    pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
-    if (!toPointXYZ(cloud2, *xyz, error, out.origin)) {
-      error = in_path + ": " + error;
-      return false;
-    }
+  else
     ok = detail::buildOperatorWith<pcl::PointXYZ, pcl::Normal>(xyz, nullptr, c, quiet, out, error);
-  }
   if (!ok)
     return false;
   out.op.points.colwise() += out.origin; // positions in input units again (the operator is translation invariant)
