@@ -761,15 +761,13 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computeFeature(PointCloudOu
   used_normals_->is_dense = dense;
   normals_estimated_ = !normals_ || recomputed_normal_count_ > 0;
   if (!normals_) {
-    std::vector<float> variation;
+    std::vector<double> variation;
     variation.reserve(rows);
     for (const pcl::Normal& nn : *used_normals_)
       if (std::isfinite(nn.curvature))
         variation.push_back(nn.curvature);
     if (!variation.empty()) {
-      const auto middle = variation.begin() + static_cast<std::ptrdiff_t>(variation.size() / 2);
-      std::nth_element(variation.begin(), middle, variation.end());
-      median_surface_variation_ = *middle;
+      median_surface_variation_ = detail::lowerMedian(variation);
       if (median_surface_variation_ > kCurvedNeighbourhoodVariation)
         PCL_WARN("[pcl_pbmh::VoronoiAreaEstimation::compute] the neighbourhoods of the estimated normals are far "
                  "from flat (median surface variation %.3g, above %.2g): k or the radius is large for the "
