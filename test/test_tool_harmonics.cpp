@@ -622,6 +622,27 @@ TEST_F(HarmonicsTools, FarCoordinatesKeepTheirPrecisionOrAreWarned)
     }
     EXPECT_EQ(err_.find("as float"), std::string::npos) << err_;
   }
+  // Subnormal round-off in a unit-sized cloud (|v| < 1.2e-38 where 0 was meant) is below float's
+  // quantum at the cloud's size: it is stored as 0, not refused (before: "rescale the cloud",
+  // which could not help). The whole cloud at 1e-40 (tiny.pcd above) is still refused.
+  const auto write_with_zeros = [&](const std::string& name, double zero_x, double zero_y) {
+    std::ofstream out(file(name));
+    out << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nWIDTH "
+        << sphere.cloud.size() << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << sphere.cloud.size()
+        << "\nDATA ascii\n";
+    out.precision(17);
+    for (std::size_t i = 0; i < sphere.cloud.size(); ++i) {
+      const auto& p = sphere.cloud[i];
+      out << (i == 0 ? zero_x : p.x) << ' ' << (i == 1 ? zero_y : p.y) << ' ' << p.z << '\n';
+    }
+  };
+  write_with_zeros("zeros.pcd", 0.0, 0.0);
+  write_with_zeros("round_off.pcd", 1e-40, -3e-39);
+  const std::vector<std::vector<double>> zeros = eigenvalues("zeros.pcd");
+  const std::vector<std::vector<double>> round_off = eigenvalues("round_off.pcd");
+  EXPECT_EQ(round_off, zeros);
+  EXPECT_EQ(err_.find("outside the range of float"), std::string::npos) << err_;
+
   write("far_float.pcd", 1e5, 1.0, 4);
   ASSERT_EQ(run("pcl_pbmh_harmonics", q("far_float.pcd") + " " + q("o.pcd") + " -n 4"), 0) << err_;
   EXPECT_NE(err_.find("are stored in the file as float, to 0.00781, 7 % of the point spacing"), std::string::npos)

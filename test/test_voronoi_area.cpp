@@ -322,6 +322,35 @@ TEST(VoronoiArea, NeighbourhoodsFarFromFlatAreMeasured)
   EXPECT_TRUE(std::isnan(with_normals.getMedianSurfaceVariation()));
 }
 
+TEST(VoronoiArea, MostCellsInvalidAreWarnedByTheLibrary)
+{
+  // A search radius below the spacing: every point isolated, every area a substitute (0 here, as
+  // no point has a scale). Before, compute() said nothing; the tools warned, a library user did not
+  // learn it until PointLaplacian failed. The default k on the same cloud: no warning.
+  const Cloud::Ptr c = fibonacciSphere(1000);
+  const auto warning_of = [&](double radius, Estimator& est) {
+    est.setInputCloud(c);
+    if (radius > 0.0)
+      est.setRadiusSearch(radius);
+    Areas out;
+    testing::internal::CaptureStderr();
+    est.compute(out);
+    return testing::internal::GetCapturedStderr();
+  };
+  Estimator tiny;
+  const std::string tiny_warning = warning_of(1e-6, tiny);
+  EXPECT_EQ(tiny.getStatusCounts()[static_cast<int>(CellStatus::kIsolated)], c->size());
+  EXPECT_EQ(pcl_pbmh::invalidCellCount(tiny.getStatusCounts()), c->size());
+  EXPECT_NE(tiny_warning.find("1000 of 1000 finite points have no valid Voronoi cell (1000 of them isolated"),
+            std::string::npos)
+      << tiny_warning;
+  EXPECT_NE(tiny_warning.find("the search radius is below the point spacing"), std::string::npos) << tiny_warning;
+  Estimator by_k;
+  const std::string by_k_warning = warning_of(0.0, by_k);
+  EXPECT_EQ(pcl_pbmh::invalidCellCount(by_k.getStatusCounts()), 0u);
+  EXPECT_EQ(by_k_warning.find("no valid Voronoi cell"), std::string::npos) << by_k_warning;
+}
+
 TEST(VoronoiArea, RandomSphereTotalAreaAndCertification)
 {
   const AreaRun r = run(randomSphere(16000, 7));

@@ -149,7 +149,7 @@ main(int argc, char** argv)
   pcl::PointCloud<pcl::PointNormal>::Ptr normals;
   if (use_input_normals) {
     normals.reset(new pcl::PointCloud<pcl::PointNormal>);
-    if (!toPointNormal(cloud2, *normals, error, origin))
+    if (!toPointNormal(cloud2, points, *normals, error, origin))
       return fail(in_path + ": " + error);
   }
 

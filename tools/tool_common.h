@@ -589,6 +589,27 @@ toMatrix3Xd(const pcl::PCLPointCloud2& cloud, Eigen::Matrix3Xd& points, std::str
   return true;
 }
 
+/** \brief Bounding box of the finite columns of a 3 x N matrix (lo = +inf, hi = -inf without one). */
+struct FiniteBox
+{
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+  /// Largest side (-inf without a finite column, inf for a side that overflows).
+  double extent() const { return (hi - lo).maxCoeff(); }
+};
+
+inline FiniteBox
+finiteBox(const Eigen::Matrix3Xd& points)
+{
+  FiniteBox box;
+  for (Eigen::Index i = 0; i < points.cols(); ++i)
+    if (points.col(i).allFinite()) {
+      box.lo = box.lo.cwiseMin(points.col(i));
+      box.hi = box.hi.cwiseMax(points.col(i));
+    }
+  return box;
+}
+
 /** \brief The point the tools subtract from x, y, z before PCL's point types hold them as float,
  *  and add back to the positions of the result (LaplaceOperator::points).
  *
@@ -607,37 +628,45 @@ toMatrix3Xd(const pcl::PCLPointCloud2& cloud, Eigen::Matrix3Xd& points, std::str
 inline Eigen::Vector3d
 floatOrigin(const Eigen::Matrix3Xd& points)
 {
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector3d hi = -lo;
-  for (Eigen::Index i = 0; i < points.cols(); ++i)
-    if (points.col(i).allFinite()) {
-      lo = lo.cwiseMin(points.col(i));
-      hi = hi.cwiseMax(points.col(i));
-    }
-  const double extent = (hi - lo).maxCoeff(); // -inf without a finite point
-  if (!(extent > 0.0) || !std::isfinite(extent) || !(0.5 * (lo + hi)).allFinite())
+  const FiniteBox box = finiteBox(points);
+  const double extent = box.extent(); // -inf without a finite point
+  if (!(extent > 0.0) || !std::isfinite(extent) || !(0.5 * (box.lo + box.hi)).allFinite())
     return Eigen::Vector3d::Zero(); // nothing to resolve: no point, one position, or no finite box
   const double grid = std::exp2(std::ceil(std::log2(extent)));
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   for (int a = 0; a < 3; ++a) {
-    const double centre = 0.5 * (lo(a) + hi(a));
+    const double centre = 0.5 * (box.lo(a) + box.hi(a));
     if (std::abs(centre) > 2.0 * grid)
       origin(a) = grid * std::round(centre / grid);
   }
   return origin.allFinite() ? origin : Eigen::Vector3d::Zero();
 }
 
+/** \brief Whether coordinates below float's normal range (|v| < FLT_MIN, 1.2e-38) may be stored
+ *  as 0 in a cloud whose bounding box's largest side is `extent`: the change, under FLT_MIN, is
+ *  then below float's quantum at the cloud's own size (extent x 2^-24), i.e. below what the cloud
+ *  resolves anyway (a plane at z = 0 whose file holds z = 1e-40 round-off). A cloud that small
+ *  itself (every coordinate subnormal) is refused instead: it must be rescaled. */
+inline bool
+subnormalCoordinatesAreNegligible(double extent)
+{
+  return extent >= std::ldexp(static_cast<double>(std::numeric_limits<float>::min()), 24);
+}
+
 namespace detail {
 
-/** \brief One coordinate as PCL's point types store it (float). A finite value outside float's
- *  normal range would become inf or lose its digits (subnormal) without a word, so it is refused:
- *  the cloud must be rescaled first (eigenvalues scale exactly as 1/s^2). */
+/** \brief One coordinate as PCL's point types store it (float). A finite value above float's range
+ *  would become inf without a word, so it is refused: the cloud must be rescaled first
+ *  (eigenvalues scale exactly as 1/s^2). A value below float's normal range would lose its digits
+ *  (subnormal): it becomes 0 where that is below the cloud's resolution (flush_subnormal, see
+ *  subnormalCoordinatesAreNegligible()), and is refused in a cloud that small. */
 inline bool
-coordinateToFloat(double v, std::size_t point, float& out, std::string& error)
+coordinateToFloat(double v, bool flush_subnormal, std::size_t point, float& out, std::string& error)
 {
   const double a = std::abs(v);
+  const bool subnormal = a != 0.0 && a < static_cast<double>(std::numeric_limits<float>::min());
   if (std::isfinite(v) && (a > static_cast<double>(std::numeric_limits<float>::max()) ||
-                           (a != 0.0 && a < static_cast<double>(std::numeric_limits<float>::min())))) {
+                           (subnormal && !flush_subnormal))) {
     char text[200];
     std::snprintf(text, sizeof(text),
                   "coordinate %.6g of point %zu is outside the range of float (%.3g to %.3g in magnitude), "
@@ -647,7 +676,7 @@ coordinateToFloat(double v, std::size_t point, float& out, std::string& error)
     error = text;
     return false;
   }
-  out = static_cast<float>(v);
+  out = subnormal ? 0.0f : static_cast<float>(v);
   return true;
 }
 
@@ -655,9 +684,9 @@ coordinateToFloat(double v, std::size_t point, float& out, std::string& error)
  *  the value in the file), and v - o, computed in double, is rounded to float; a difference below
  *  float's normal range is far below the cloud's own resolution there and becomes 0. */
 inline bool
-shiftedCoordinateToFloat(double v, double o, std::size_t point, float& out, std::string& error)
+shiftedCoordinateToFloat(double v, double o, bool flush_subnormal, std::size_t point, float& out, std::string& error)
 {
-  if (!coordinateToFloat(v, point, out, error))
+  if (!coordinateToFloat(v, flush_subnormal, point, out, error))
     return false;
   if (o == 0.0)
     return true;
@@ -671,12 +700,12 @@ shiftedCoordinateToFloat(double v, double o, std::size_t point, float& out, std:
  *  shiftedCoordinateToFloat. */
 template <typename PointT>
 inline bool
-setCoordinates(double x, double y, double z, const Eigen::Vector3d& origin, std::size_t point, PointT& q,
-               std::string& error)
+setCoordinates(double x, double y, double z, const Eigen::Vector3d& origin, bool flush_subnormal, std::size_t point,
+               PointT& q, std::string& error)
 {
-  return shiftedCoordinateToFloat(x, origin(0), point, q.x, error) &&
-         shiftedCoordinateToFloat(y, origin(1), point, q.y, error) &&
-         shiftedCoordinateToFloat(z, origin(2), point, q.z, error);
+  return shiftedCoordinateToFloat(x, origin(0), flush_subnormal, point, q.x, error) &&
+         shiftedCoordinateToFloat(y, origin(1), flush_subnormal, point, q.y, error) &&
+         shiftedCoordinateToFloat(z, origin(2), flush_subnormal, point, q.z, error);
 }
 
 } // namespace detail
@@ -689,10 +718,11 @@ toPointXYZ(const Eigen::Matrix3Xd& p, std::uint32_t width, std::uint32_t height,
 {
   out.clear();
   out.resize(static_cast<std::size_t>(p.cols()));
+  const bool flush = subnormalCoordinatesAreNegligible(finiteBox(p).extent());
   bool dense = true;
   for (Eigen::Index i = 0; i < p.cols(); ++i) {
     pcl::PointXYZ& q = out[static_cast<std::size_t>(i)];
-    if (!detail::setCoordinates(p(0, i), p(1, i), p(2, i), origin, static_cast<std::size_t>(i), q, error))
+    if (!detail::setCoordinates(p(0, i), p(1, i), p(2, i), origin, flush, static_cast<std::size_t>(i), q, error))
       return false;
     dense = dense && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
   }
@@ -715,18 +745,20 @@ toPointXYZ(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointXYZ>& out
 
 /** \brief Convert to pcl::PointCloud<pcl::PointNormal>; requires normal_x/y/z (curvature is copied
  *  when present, else 0). Normals are taken as stored (not renormalised).
+ *  \param[in] points the cloud's x, y, z (toMatrix3Xd(cloud)), passed by a caller that holds them
  *  \param[in] origin subtracted from every point in double before the float cast (floatOrigin()) */
 inline bool
-toPointNormal(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointNormal>& out, std::string& error,
-              const Eigen::Vector3d& origin = Eigen::Vector3d::Zero())
+toPointNormal(const pcl::PCLPointCloud2& cloud, const Eigen::Matrix3Xd& p, pcl::PointCloud<pcl::PointNormal>& out,
+              std::string& error, const Eigen::Vector3d& origin = Eigen::Vector3d::Zero())
 {
   if (!hasNormals(cloud)) {
     error = "cloud has no normal_x, normal_y, normal_z fields";
     return false;
   }
+  const bool flush = subnormalCoordinatesAreNegligible(finiteBox(p).extent());
   const char* names[7] = {"x", "y", "z", "normal_x", "normal_y", "normal_z", "curvature"};
   std::vector<double> c[7];
-  for (int k = 0; k < 6; ++k)
+  for (int k = 3; k < 6; ++k)
     if (!getFieldAsDouble(cloud, names[k], c[k], error))
       return false;
   if (hasField(cloud, "curvature")) {
@@ -734,13 +766,14 @@ toPointNormal(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointNormal
       return false;
   }
   else
-    c[6].assign(c[0].size(), 0.0);
+    c[6].assign(c[3].size(), 0.0);
   out.clear();
-  out.resize(c[0].size());
+  out.resize(c[3].size());
   bool dense = true;
-  for (std::size_t i = 0; i < c[0].size(); ++i) {
+  for (std::size_t i = 0; i < c[3].size(); ++i) {
     pcl::PointNormal& q = out[i];
-    if (!detail::setCoordinates(c[0][i], c[1][i], c[2][i], origin, i, q, error))
+    const Eigen::Index col = static_cast<Eigen::Index>(i);
+    if (!detail::setCoordinates(p(0, col), p(1, col), p(2, col), origin, flush, i, q, error))
       return false;
     q.normal_x = static_cast<float>(c[3][i]);
     q.normal_y = static_cast<float>(c[4][i]);
@@ -752,6 +785,15 @@ toPointNormal(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointNormal
   out.height = cloud.height;
   out.is_dense = dense;
   return true;
+}
+
+/** \brief toPointNormal() reading x, y, z from the cloud itself. */
+inline bool
+toPointNormal(const pcl::PCLPointCloud2& cloud, pcl::PointCloud<pcl::PointNormal>& out, std::string& error,
+              const Eigen::Vector3d& origin = Eigen::Vector3d::Zero())
+{
+  Eigen::Matrix3Xd p;
+  return toMatrix3Xd(cloud, p, error) && toPointNormal(cloud, p, out, error, origin);
 }
 
 namespace detail {
@@ -2221,18 +2263,6 @@ warnIfCoordinatesAreCoarse(const CoordinateMagnitudes& magnitudes, double spacin
                                              : "the cloud spans too many point spacings for float (PCL's point types)");
 }
 
-/** \brief Number of finite points without a valid Voronoi cell (open, slim, uncertified or
- *  isolated), from the area estimation's status counts. */
-inline std::size_t
-invalidCellCount(const std::array<std::size_t, kCellStatusCount>& status)
-{
-  std::size_t invalid = 0;
-  for (int s = 0; s < kCellStatusCount; ++s)
-    if (s != static_cast<int>(CellStatus::kValid) && s != static_cast<int>(CellStatus::kNonFinite))
-      invalid += status[s];
-  return invalid;
-}
-
 /** \brief Warn when most finite points got no valid Voronoi cell (open, slim, uncertified or
  *  isolated): their areas are substitutes (InvalidCellPolicy), so the operator, and anything
  *  computed from it, describes the substitutes more than the cloud. A surface has invalid cells
@@ -2279,31 +2309,30 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
   out.used_input_normals = hasNormals(cloud2) && !c.estimate_normals;
   CoordinateMagnitudes magnitudes;
   pcl::PointCloud<pcl::PointXYZ>::Ptr xyz;
+  pcl::PointCloud<pcl::PointNormal>::Ptr pn;
   {
     Eigen::Matrix3Xd points; // freed before the assembly
-    if (!toMatrix3Xd(cloud2, points, error)) {
+    bool converted = toMatrix3Xd(cloud2, points, error);
+    if (converted) {
+      out.origin = floatOrigin(points);
+      magnitudes = coordinateMagnitudes(cloud2, points, out.origin);
+      if (out.used_input_normals) {
+        pn.reset(new pcl::PointCloud<pcl::PointNormal>);
+        converted = toPointNormal(cloud2, points, *pn, error, out.origin);
+      }
+      else {
+        xyz.reset(new pcl::PointCloud<pcl::PointXYZ>);
+        converted = toPointXYZ(points, cloud2.width, cloud2.height, *xyz, error, out.origin);
+      }
+    }
+    if (!converted) {
       error = in_path + ": " + error;
       return false;
-    }
-    out.origin = floatOrigin(points);
-    magnitudes = coordinateMagnitudes(cloud2, points, out.origin);
-    if (!out.used_input_normals) {
-      xyz.reset(new pcl::PointCloud<pcl::PointXYZ>);
-      if (!toPointXYZ(points, cloud2.width, cloud2.height, *xyz, error, out.origin)) {
-        error = in_path + ": " + error;
-        return false;
-      }
     }
   }
   bool ok = false;
-  if (out.used_input_normals) {
-    pcl::PointCloud<pcl::PointNormal>::Ptr pn(new pcl::PointCloud<pcl::PointNormal>);
-    if (!toPointNormal(cloud2, *pn, error, out.origin)) {
-      error = in_path + ": " + error;
-      return false;
-    }
+  if (out.used_input_normals)
     ok = detail::buildOperatorWith<pcl::PointNormal, pcl::PointNormal>(pn, pn, c, quiet, out, error);
-  }
   else
     ok = detail::buildOperatorWith<pcl::PointXYZ, pcl::Normal>(xyz, nullptr, c, quiet, out, error);
   if (!ok)

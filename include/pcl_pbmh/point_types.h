@@ -7,6 +7,8 @@
 #include <pcl/point_types.h>
 #include <pcl/register_point_struct.h>
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 
 namespace pcl_pbmh {
@@ -42,6 +44,21 @@ cellStatusName(CellStatus s)
   case CellStatus::kNonFinite: return "non_finite";
   }
   return "unknown";
+}
+
+/** \brief Number of finite points without a valid Voronoi cell (open, slim, uncertified or
+ *  isolated), from a status histogram (VoronoiAreaEstimation::getStatusCounts()). Such points get
+ *  substitute areas (InvalidCellPolicy); a sampled surface has them only at its boundary and in
+ *  defects, so most points invalid means the cloud is not sampled as a surface at this
+ *  neighbourhood size (collinear points, or a search radius / k too small to reach a neighbour). */
+inline std::size_t
+invalidCellCount(const std::array<std::size_t, kCellStatusCount>& status)
+{
+  std::size_t invalid = 0;
+  for (int s = 0; s < kCellStatusCount; ++s)
+    if (s != static_cast<int>(CellStatus::kValid) && s != static_cast<int>(CellStatus::kNonFinite))
+      invalid += status[s];
+  return invalid;
 }
 
 /** \brief Output of VoronoiAreaEstimation: the mass of a point in the PB-MHB operator.

@@ -480,7 +480,9 @@ public:
 
   // ----- results of the last compute() -----
 
-  /** \brief Number of output rows per CellStatus (all zero before compute or after a failure). */
+  /** \brief Number of output rows per CellStatus (all zero before compute or after a failure).
+   *  When most finite rows have no valid cell (invalidCellCount() above half of them: a search
+   *  radius below the spacing, collinear points), compute() warns (PCL_WARN). */
   const StatusCounts&
   getStatusCounts() const
   {

@@ -760,6 +760,21 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computeFeature(PointCloudOu
   output.is_dense = dense;
   used_normals_->is_dense = dense;
   normals_estimated_ = !normals_ || recomputed_normal_count_ > 0;
+  // Most points without a valid cell: their areas are substitutes, and an operator built on them
+  // describes the substitutes (a radius below the spacing gives every point area 0 or a guessed
+  // disc). A surface has invalid cells only at its boundary and in defects.
+  const std::size_t finite_rows = rows - status_counts_[static_cast<int>(CellStatus::kNonFinite)];
+  const std::size_t invalid_rows = invalidCellCount(status_counts_);
+  if (finite_rows > 0 && 2 * invalid_rows > finite_rows) {
+    const std::size_t isolated = status_counts_[static_cast<int>(CellStatus::kIsolated)];
+    PCL_WARN("[pcl_pbmh::VoronoiAreaEstimation::compute] %zu of %zu finite points have no valid Voronoi cell "
+             "(%zu of them isolated: no neighbour %s); their areas are substitutes and results built on them "
+             "are not meaningful: %s\n",
+             invalid_rows, finite_rows, isolated, radius_mode_ ? "within the search radius" : "that is no duplicate",
+             2 * isolated > finite_rows && radius_mode_ ? "the search radius is below the point spacing"
+                                                      : "the cloud does not look like a sampled surface "
+                                                        "(collinear points, or too few neighbours)");
+  }
   if (!normals_) {
     std::vector<double> variation;
     variation.reserve(rows);
