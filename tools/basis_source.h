@@ -236,7 +236,7 @@ obtainBasis(const pcl::PCLPointCloud2& cloud2, const Eigen::Matrix3Xd& points, c
     return false;
   }
   BuiltOperator built;
-  if (!buildOperator(cloud2, in_path, c.op, quiet, built, error))
+  if (!buildOperator(cloud2, points, in_path, c.op, quiet, built, error))
     return false;
   EigenSolverResult stats;
   if (!solveBasis(built.op, c.n, EigenvalueEstimate::kExtrapolated, c.memory_gib, quiet, basis, stats, error))

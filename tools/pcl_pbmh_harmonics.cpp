@@ -220,7 +220,7 @@ main(int argc, char** argv)
       return fail("option -n: " + std::to_string(n) + " bases asked, the cloud has only " +
                   std::to_string(finite_count) + " finite points");
     timer.stop();
-    if (!buildOperator(cloud2, in_path, choice, common.quiet, built, error))
+    if (!buildOperator(cloud2, points, in_path, choice, common.quiet, built, error))
       return fail(error);
     pcl::console::TicToc tic;
     tic.tic();

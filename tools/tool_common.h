@@ -2303,32 +2303,26 @@ warnIfCurvatureIsUnresolved(const CurvatureResolution& r)
  *  The operator is built from x, y, z relative to floatOrigin() (out.origin), so that double
  *  coordinates far from the origin keep their precision; out.op.points are in input units. */
 inline bool
-buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, const OperatorChoice& c, bool quiet,
-              BuiltOperator& out, std::string& error)
+buildOperator(const pcl::PCLPointCloud2& cloud2, const Eigen::Matrix3Xd& points, const std::string& in_path,
+              const OperatorChoice& c, bool quiet, BuiltOperator& out, std::string& error)
 {
   out.used_input_normals = hasNormals(cloud2) && !c.estimate_normals;
-  CoordinateMagnitudes magnitudes;
+  out.origin = floatOrigin(points);
+  const CoordinateMagnitudes magnitudes = coordinateMagnitudes(cloud2, points, out.origin);
   pcl::PointCloud<pcl::PointXYZ>::Ptr xyz;
   pcl::PointCloud<pcl::PointNormal>::Ptr pn;
-  {
-    Eigen::Matrix3Xd points; // freed before the assembly
-    bool converted = toMatrix3Xd(cloud2, points, error);
-    if (converted) {
-      out.origin = floatOrigin(points);
-      magnitudes = coordinateMagnitudes(cloud2, points, out.origin);
-      if (out.used_input_normals) {
-        pn.reset(new pcl::PointCloud<pcl::PointNormal>);
-        converted = toPointNormal(cloud2, points, *pn, error, out.origin);
-      }
-      else {
-        xyz.reset(new pcl::PointCloud<pcl::PointXYZ>);
-        converted = toPointXYZ(points, cloud2.width, cloud2.height, *xyz, error, out.origin);
-      }
-    }
-    if (!converted) {
-      error = in_path + ": " + error;
-      return false;
-    }
+  bool converted = false;
+  if (out.used_input_normals) {
+    pn.reset(new pcl::PointCloud<pcl::PointNormal>);
+    converted = toPointNormal(cloud2, points, *pn, error, out.origin);
+  }
+  else {
+    xyz.reset(new pcl::PointCloud<pcl::PointXYZ>);
+    converted = toPointXYZ(points, cloud2.width, cloud2.height, *xyz, error, out.origin);
+  }
+  if (!converted) {
+    error = in_path + ": " + error;
+    return false;
   }
   bool ok = false;
   if (out.used_input_normals)
@@ -2348,6 +2342,20 @@ buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, con
   printStage(quiet, "parameters", out.seconds[1]);
   printStage(quiet, "assembly", out.seconds[2]);
   return true;
+}
+
+/** \brief buildOperator() reading x, y, z from the cloud itself (for a caller that does not hold
+ *  them; their double copy, 24 bytes per point, lives through the assembly). */
+inline bool
+buildOperator(const pcl::PCLPointCloud2& cloud2, const std::string& in_path, const OperatorChoice& c, bool quiet,
+              BuiltOperator& out, std::string& error)
+{
+  Eigen::Matrix3Xd points;
+  if (!toMatrix3Xd(cloud2, points, error)) {
+    error = in_path + ": " + error;
+    return false;
+  }
+  return buildOperator(cloud2, points, in_path, c, quiet, out, error);
 }
 
 /** \brief "  t T  delta D  h H  (t = c h^2, delta = d sqrt(t))" (no newline) on stdout: the heat
