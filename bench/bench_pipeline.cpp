@@ -394,8 +394,9 @@ runStages(const Options& o, long size, pcl_pbmh::Sampling sampling, RunRecord& r
   }
   run.values["factor_s"] = num(stats.factorization_seconds, 4);
   run.values["iterations_s"] = num(stats.iteration_seconds, 4);
-  run.values["extrapolation_s"] =
-      num(std::max(0.0, basis_seconds - stats.factorization_seconds - stats.iteration_seconds), 4);
+  run.values["abandoned_s"] = num(stats.abandoned_seconds, 4);
+  run.values["extrapolation_s"] = num(
+      std::max(0.0, basis_seconds - stats.abandoned_seconds - stats.factorization_seconds - stats.iteration_seconds), 4);
   run.values["factor_nnz_per_row"] = num(static_cast<double>(stats.factor_nonzeros) / size, 4);
   run.values["solves"] = std::to_string(stats.operations);
   run.values["lanczos_runs"] = std::to_string(stats.lanczos_runs);

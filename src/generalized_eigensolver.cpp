@@ -552,6 +552,14 @@ constexpr double kStartTolerance = 1e-6;
 /// Restarts allowed to the start vectors' block Lanczos (EigenSolverOptions::max_iterations is the
 /// LOBPCG's limit on this path).
 constexpr int kStartRestarts = 1000;
+/// kAutomatic tries the LOBPCG before the direct solve that fits (see EigenMethod::kAutomatic)
+/// with at most this many iterations. It converges in 8-19 on every cloud measured (docs/
+/// BENCHMARKS.md), and one iteration costs about a twentieth of the direct solve (50,000
+/// Fibonacci points: 11 iterations 24.8 s against the direct 40.5 s), so a trial past 40 has cost
+/// more than the solve it was to save. Without the cap a preconditioner that misses a coupling
+/// (scan lines 3 spacings apart, whose sparsified operator keeps only the lines) ran the full
+/// max_iterations, 100-165 s on 11,000 points, before the direct solve took 2 s.
+constexpr int kTrialLobpcgIterations = 40;
 /// The coarse start (coarse_space.h) is used when there are at least this many aggregates per
 /// column of the LOBPCG block: the m lowest eigenvectors of a pencil of dimension count resolve
 /// S's only where count >> m (each wanted eigenfunction needs several aggregates per
@@ -1097,6 +1105,7 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
     chosen.method = automaticMethod(N, stiffness.nonZeros(), n, options);
     EigenSolverOptions lobpcg = options;
     lobpcg.method = EigenMethod::kPreconditionedLobpcg;
+    lobpcg.max_iterations = std::min(options.max_iterations, kTrialLobpcgIterations);
     const std::size_t lobpcg_estimate = estimateEigenSolverBytes(N, stiffness.nonZeros(), n, lobpcg);
     if (chosen.method == EigenMethod::kBlockLanczos && sparseSolveApplies(N, n, options) &&
         (options.memory_limit_bytes == 0 || lobpcg_estimate <= options.memory_limit_bytes)) {
@@ -1105,16 +1114,24 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
       double sigma = 0.0;
       if (!negativeShift(stiffness, mass, sigma, error))
         return false;
-      // A failure there (no convergence, the sparsified factor over the limit after its analysis)
-      // leaves the direct solve, which fits, as the answer.
+      // A failure there (no convergence within kTrialLobpcgIterations, the sparsified factor over
+      // the limit after its analysis) leaves the direct solve, which fits, as the answer.
+      const auto trial_start = Clock::now();
       const PathOutcome outcome = solvePreconditionedLobpcg(stiffness, mass, n, sigma, lobpcg, true, result, error);
       if (outcome == PathOutcome::kSolved) {
         result.shift = sigma;
         finishResult(result);
         return true;
       }
+      const double trial_seconds = secondsSince(trial_start);
+      const int trial_iterations = result.lobpcg_iterations;
       result = EigenSolverResult();
       error.clear();
+      if (!solveSmallestEigenpairs(stiffness, mass, n, chosen, result, error))
+        return false;
+      result.abandoned_seconds = trial_seconds;
+      result.abandoned_lobpcg_iterations = trial_iterations;
+      return true;
     }
     return solveSmallestEigenpairs(stiffness, mass, n, chosen, result, error);
   }

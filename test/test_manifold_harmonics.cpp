@@ -366,6 +366,52 @@ TEST(ManifoldHarmonics, PreconditionerRatioFollowsTheOperatorsKernelWidth)
   EXPECT_EQ(statistics.preconditioner_ratio, 0.25);
 }
 
+// Scan lines: a unit sphere sampled on 20 rings of constant latitude, 10x denser along each ring
+// than between rings (5,098 points, exact normals). The sparsified preconditioner of the default
+// method's LOBPCG trial misses enough of the coupling across rings that the LOBPCG does not
+// converge; the trial is then given up after its 40 iterations (before: the full 1,000, 100-165 s
+// on an 11,000-point cloud of this kind, for a direct solve of 2 s) and the direct solve answers,
+// with the eigenvalues it gives on its own.
+TEST(ManifoldHarmonics, AGivenUpLobpcgTrialIsShortAndTheDirectSolveAnswers)
+{
+  pcl::PointCloud<pcl::PointNormal>::Ptr cloud(new pcl::PointCloud<pcl::PointNormal>);
+  const int rings = 20;
+  const double ring_spacing = M_PI / rings, along = ring_spacing / 10.0;
+  for (int k = 0; k < rings; ++k) {
+    const double theta = (k + 0.5) * ring_spacing;
+    const int m = std::max(1, static_cast<int>(std::lround(2.0 * M_PI * std::sin(theta) / along)));
+    for (int q = 0; q < m; ++q) {
+      const double phi = 2.0 * M_PI * q / m;
+      pcl::PointNormal p;
+      p.x = p.normal_x = static_cast<float>(std::sin(theta) * std::cos(phi));
+      p.y = p.normal_y = static_cast<float>(std::sin(theta) * std::sin(phi));
+      p.z = p.normal_z = static_cast<float>(std::cos(theta));
+      cloud->push_back(p);
+    }
+  }
+  ASSERT_EQ(cloud->size(), 5098u);
+  PointLaplacian<pcl::PointNormal, pcl::PointNormal> laplacian;
+  laplacian.setInputCloud(cloud);
+  laplacian.setInputNormals(cloud);
+  LaplaceOperator op;
+  ASSERT_TRUE(laplacian.compute(op)) << laplacian.getLastError();
+  HarmonicsOptions options;
+  options.number_of_bases = 10;
+  options.extrapolate = false;
+  HarmonicBasis automatic, direct;
+  EigenSolverResult statistics, direct_statistics;
+  std::string error;
+  ASSERT_TRUE(computeManifoldHarmonics(op, options, automatic, error, &statistics)) << error;
+  ASSERT_GT(statistics.abandoned_lobpcg_iterations, 0) << "the LOBPCG trial converged: the premise no longer holds";
+  EXPECT_EQ(statistics.abandoned_lobpcg_iterations, 40);
+  EXPECT_GT(statistics.abandoned_seconds, 0.0);
+  EXPECT_EQ(statistics.lobpcg_iterations, 0); // the direct solve answered
+  options.solver.method = EigenMethod::kBlockLanczos;
+  ASSERT_TRUE(computeManifoldHarmonics(op, options, direct, error, &direct_statistics)) << error;
+  EXPECT_EQ(direct_statistics.abandoned_seconds, 0.0);
+  EXPECT_TRUE(automatic.eigenvalues == direct.eigenvalues);
+}
+
 TEST(ManifoldHarmonics, DeterministicAndSignRule)
 {
   const Cloud::Ptr cloud = positions(makeSphere(3000, Sampling::kRandom, 8));

@@ -229,7 +229,7 @@ main(int argc, char** argv)
       return fail(error);
     const double total = tic.toc() / 1000.0;
     printStage(common.quiet, "eigenvalue estimates",
-               std::max(0.0, total - stats.factorization_seconds - stats.iteration_seconds));
+               std::max(0.0, total - stats.abandoned_seconds - stats.factorization_seconds - stats.iteration_seconds));
     if (!basis_path.empty()) {
       timer.start("save basis");
       // Through the tools' atomic writer: the same output rules as every other file (not an

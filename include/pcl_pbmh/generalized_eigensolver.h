@@ -42,7 +42,9 @@ enum class EigenMethod {
   kPreconditionedLobpcg,
   /// Default. kPreconditionedLobpcg where it gets the coarse start and its memory estimate fits
   /// (1.6x faster than the direct solve at 50,000 Fibonacci points, 100 bases, with a fifth of
-  /// the factor; docs/BENCHMARKS.md), falling back to kBlockLanczos if it fails there; else
+  /// the factor; docs/BENCHMARKS.md), falling back to kBlockLanczos if it fails there (this trial
+  /// gets at most 40 iterations, past which the direct solve is cheaper; its time is
+  /// EigenSolverResult::abandoned_seconds); else
   /// kBlockLanczos if its estimate (estimateEigenSolverBytes) fits memory_limit_bytes; else
   /// kPreconditionedLobpcg with whichever start applies. Small problems (no coarse start) thus
   /// keep the direct solve, as fast there and exact in fewer steps.
@@ -134,6 +136,11 @@ struct EigenSolverResult
   bool reordered_products = false;
   double factorization_seconds = 0.0;
   double iteration_seconds = 0.0;
+  /// kAutomatic: seconds of a LOBPCG trial that was given up (no convergence within its 40
+  /// iterations, or its factor over the limit) before the direct solve ran; 0 when none was. Not
+  /// part of factorization_seconds or iteration_seconds, which are the solve that answered.
+  double abandoned_seconds = 0.0;
+  int abandoned_lobpcg_iterations = 0; ///< the LOBPCG iterations of that trial
   std::size_t factor_nonzeros = 0;
 };
 
