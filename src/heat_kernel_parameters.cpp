@@ -355,6 +355,9 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     std::vector<std::vector<int>>().swap(near);
     // 90th percentile over the samples of the moment error of each candidate factor (t = f h^2),
     // measured with the kernel truncated at c sqrt(t).
+    // Share of the voting samples whose moment error exceeds kUnresolvedMomentError, per candidate
+    // of the last momentErrors() call.
+    std::vector<double> unresolved_share;
     auto momentErrors = [&](const std::vector<double>& candidates) {
       const std::size_t count = candidates.size();
       // NaN marks a sample whose kernel is cut by a boundary at that t, or a non-finite sample
@@ -403,17 +406,23 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
         }
       }
       std::vector<double> result(count);
+      unresolved_share.assign(count, 0.0);
       for (std::size_t k = 0; k < count; ++k) {
         std::vector<double> voting;
         voting.reserve(errors[k].size());
+        std::size_t unresolved = 0;
         for (double e : errors[k])
-          if (!std::isnan(e))
+          if (!std::isnan(e)) {
             voting.push_back(e);
+            unresolved += e > kUnresolvedMomentError ? 1 : 0;
+          }
         result[k] = voting.empty() ? std::numeric_limits<double>::infinity() : percentile(voting, 0.9);
+        unresolved_share[k] = voting.empty() ? 0.0 : static_cast<double>(unresolved) / voting.size();
       }
       return result;
     };
     std::vector<double> moment_error = momentErrors(factors);
+    std::vector<double> ladder_unresolved = unresolved_share;
     // First candidate within tolerance; if none is, the one with the smallest error (on strongly
     // curved or noisy clouds the error can grow with t, so the widest kernel is not the safest).
     int chosen = 0;
@@ -430,6 +439,7 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       }
     }
     double chosen_factor = factors[chosen], chosen_error = moment_error[chosen];
+    double chosen_unresolved = ladder_unresolved[chosen];
     // Between a failing rung and the first passing one, a smaller passing t is sought by regula
     // falsi on log(error) against log(t), until a step passes (the error falls as a power of t on
     // irregular clouds, ~t^-1.3 on random ones): the rule's answer should not depend on the
@@ -453,6 +463,7 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
         if (e <= options.moment_tolerance) {
           chosen_factor = f;
           chosen_error = e;
+          chosen_unresolved = unresolved_share[0];
           break;
         }
         else {
@@ -488,6 +499,7 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       selection->chosen_error = chosen_error;
       selection->cutoff_factor = std::min(c, cut);
       selection->converged = converged;
+      selection->unresolved_share = chosen_unresolved;
     }
     break;
   }

@@ -540,6 +540,46 @@ TEST(PointLaplacian, LocalHeatTimeScaleIsExactOrderAndScaleInvariant)
   EXPECT_THROW(estimateLocalHeatTimeScale(points, areas, 0.0), std::invalid_argument);
 }
 
+// A small object sampled far more coarsely beside a dense one: unit spheres of 8,000 and 500
+// Fibonacci points, 10 apart. One t fits the dense sphere (t = h^2 of the median spacing) and
+// leaves the sparse one unresolved: 6 % of the samples, past the 90th percentile the moment test
+// reads, so it passed, and the sparse sphere's first band came out 0.73 instead of 2 (measured
+// with the tools). The automatic rule now turns to the local heat time there; a cloud of one
+// density never does (share 0).
+TEST(PointLaplacian, AnUnresolvedPartTurnsTheRuleToALocalHeatTime)
+{
+  const Cloud::Ptr dense = positions(makeSphere(8000, Sampling::kFibonacci));
+  const Cloud::Ptr sparse = positions(makeSphere(500, Sampling::kFibonacci));
+  Cloud::Ptr cloud(new Cloud(*dense));
+  for (const auto& p : sparse->points)
+    cloud->push_back(pcl::PointXYZ(p.x + 10.0f, p.y, p.z));
+  PointLaplacian<pcl::PointXYZ> automatic, one_t;
+  HeatKernelOptions keep_one_t;
+  keep_one_t.local_heat_time_where_unresolved = false;
+  one_t.setHeatKernelOptions(keep_one_t);
+  const LaplaceOperator a = defaultOperator(cloud, &automatic), o = defaultOperator(cloud, &one_t);
+  const HeatTimeSelection& switched = automatic.getHeatTimeSelection();
+  EXPECT_TRUE(switched.switched_to_local_heat_time);
+  EXPECT_GT(switched.one_t_unresolved_share, 0.05);
+  EXPECT_LT(switched.one_t_unresolved_share, 0.07); // the sparse sphere's share of the points
+  ASSERT_EQ(a.heat_time_scale.size(), a.size());
+  EXPECT_FALSE(one_t.getHeatTimeSelection().switched_to_local_heat_time);
+  EXPECT_NEAR(one_t.getHeatTimeSelection().unresolved_share, switched.one_t_unresolved_share, 1e-12);
+  EXPECT_EQ(o.heat_time_scale.size(), 0);
+  // Two components: two zeros, then the first bands of both spheres (the sparse one's raw band 1
+  // within 2 % of 2 with the switch; far below it with one t).
+  const Eigen::VectorXd with_switch = smallestEigenvalues(a, 8), without = smallestEigenvalues(o, 8);
+  EXPECT_NEAR(with_switch(1), 0.0, 1e-9);
+  for (int i = 2; i < 8; ++i)
+    EXPECT_NEAR(with_switch(i), 2.0, 0.04) << i;
+  EXPECT_LT(without(2), 1.0);
+
+  PointLaplacian<pcl::PointXYZ> random;
+  defaultOperator(positions(makeSphere(4000, Sampling::kRandom, 1)), &random);
+  EXPECT_EQ(random.getHeatTimeSelection().unresolved_share, 0.0);
+  EXPECT_FALSE(random.getHeatTimeSelection().switched_to_local_heat_time);
+}
+
 // A unit sphere whose upper hemisphere is 20 times denser than the lower one (3,150 points). With a
 // local heat time the operator keeps every exact identity, rho follows the density (1 above, 20
 // around the lower pole), and the first band comes out within 5 % of 2 although the sparse half

@@ -367,8 +367,9 @@ TEST(Reliability, VeryDifferentDensitiesOnOneSurface)
 }
 
 // Three components whose spacings differ 3.5x: one global heat time cannot resolve the coarsest
-// one, and the automatic rule says so (HeatTimeSelection::converged = false); the basis reports
-// the operator's component count.
+// one (the automatic rule said so: HeatTimeSelection::converged = false). Since one t left a
+// fifth of the samples unresolved, the rule turns to the local heat time, which passes; the
+// basis reports the operator's component count and each sphere's first bands.
 TEST(Reliability, VeryDifferentDensitiesAcrossComponentsAreFlagged)
 {
   Cloud::Ptr cloud(new Cloud);
@@ -378,14 +379,35 @@ TEST(Reliability, VeryDifferentDensitiesAcrossComponentsAreFlagged)
     cloud->push_back(pcl::PointXYZ(p.x + 5, p.y, p.z));
   for (const auto& p : Cloud(*positions(makeSphere(200, Sampling::kFibonacci, 1, 2.0))).points)
     cloud->push_back(pcl::PointXYZ(p.x - 10, p.y, p.z));
-  auto mh = harmonicsObject(cloud, 4);
+  auto mh = harmonicsObject(cloud, 9);
   HarmonicBasis basis;
   testing::internal::CaptureStderr();
   ASSERT_TRUE(mh->compute(basis)) << mh->getLastError();
   testing::internal::GetCapturedStderr();
-  EXPECT_FALSE(mh->getLaplacian().getHeatTimeSelection().converged);
-  EXPECT_GE(basis.component_count, 3);
+  const HeatTimeSelection& selection = mh->getLaplacian().getHeatTimeSelection();
+  EXPECT_TRUE(selection.switched_to_local_heat_time);
+  EXPECT_GT(selection.one_t_unresolved_share, kUnresolvedShare);
+  EXPECT_TRUE(selection.converged);
+  EXPECT_EQ(basis.component_count, 3);
   EXPECT_EQ(basis.component_count, countConnectedComponents(mh->getOperator()->stiffness));
+  auto one_t = harmonicsObject(cloud, 9);
+  HeatKernelOptions keep_one_t;
+  keep_one_t.local_heat_time_where_unresolved = false;
+  one_t->getLaplacian().setHeatKernelOptions(keep_one_t);
+  HarmonicBasis b1;
+  testing::internal::CaptureStderr();
+  ASSERT_TRUE(one_t->compute(b1)) << one_t->getLastError();
+  testing::internal::GetCapturedStderr();
+  // The coarsest sphere (radius 2, 200 points) holds the lowest nonzero bands: 0.5 (x3), 1.5 (x5).
+  // Measured: 0.509-0.537 and 1.467-1.495 with the switch, 0.403-0.458 and 1.174-1.242 with one t.
+  for (int i = 3; i < 6; ++i) {
+    EXPECT_NEAR(basis.reportedEigenvalues()(i), 0.5, 0.05) << i;
+    EXPECT_LT(b1.reportedEigenvalues()(i), 0.47) << i;
+  }
+  for (int i = 6; i < 9; ++i) {
+    EXPECT_NEAR(basis.reportedEigenvalues()(i), 1.5, 0.05) << i;
+    EXPECT_LT(b1.reportedEigenvalues()(i), 1.3) << i;
+  }
 }
 
 // ---- scale and position ----

@@ -652,6 +652,28 @@ TEST_F(HarmonicsTools, FarCoordinatesKeepTheirPrecisionOrAreWarned)
   EXPECT_EQ(err_.find("as float"), std::string::npos) << err_;
 }
 
+// Unusable normals in the file (zero or NaN) are re-estimated by PCA, and the summary says so
+// instead of "normals from the input" (the eigenvalues were right, the line was not: found by a
+// sweep of real-scan inputs). Usable normals: the plain line.
+TEST_F(HarmonicsTools, ReestimatedInputNormalsAreCounted)
+{
+  pcl_pbmh::ShapeSample sphere = pcl_pbmh::makeSphere(1000, pcl_pbmh::Sampling::kFibonacci);
+  writeShape("given.pcd", sphere, true);
+  for (std::size_t i = 0; i < sphere.cloud.size(); ++i) {
+    auto& p = sphere.cloud[i];
+    p.normal_x = p.normal_y = p.normal_z = i < 100 ? std::numeric_limits<float>::quiet_NaN() : 0.0f;
+  }
+  writeShape("zero.pcd", sphere, true);
+  ASSERT_EQ(run("pcl_pbmh_laplacian", q("zero.pcd")), 0) << err_;
+  EXPECT_NE(out_.find("normals from the input (1000 of them re-estimated by PCA: zero or non-finite there)"),
+            std::string::npos)
+      << out_;
+  ASSERT_EQ(run("pcl_pbmh_harmonics", q("zero.pcd") + " " + q("o.pcd") + " -n 4"), 0) << err_;
+  EXPECT_NE(out_.find("normals from the input (1000 of them re-estimated"), std::string::npos) << out_;
+  ASSERT_EQ(run("pcl_pbmh_laplacian", q("given.pcd")), 0) << err_;
+  EXPECT_NE(out_.find("normals from the input\n"), std::string::npos) << out_;
+}
+
 TEST_F(HarmonicsTools, SparseCloudsWarnThatTheKernelWidthMatters)
 {
   // 300 random points on the unit sphere: lambda_1 = 1.89 raw and 2.39 extrapolated against the

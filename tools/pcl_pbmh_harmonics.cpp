@@ -291,7 +291,7 @@ main(int argc, char** argv)
     else
       print_info("  fields none\n");
     if (!load_mode)
-      print_info("normals %s\n", used_input_normals ? "from the input" : "estimated (PCA)");
+      print_info("normals %s\n", normalsSource(used_input_normals, built.recomputed_normals).c_str());
     print_info("operator ");
     print_value("%s", operatorTypeName(p.type));
     printKernelParameters(p);
@@ -299,7 +299,7 @@ main(int argc, char** argv)
     if (!load_mode) {
       print_info("nonzeros per row ");
       print_value("%.1f\n", static_cast<double>(op.stiffness.nonZeros()) / static_cast<double>(op.size()));
-      printLocalHeatTime(op.heat_time_scale);
+      printLocalHeatTime(op.heat_time_scale, selection);
       const std::size_t invalid = invalidCellCount(status);
       if (invalid > 0)
         print_info("cells not valid (open, slim, uncertified, isolated) %zu\n", invalid);

@@ -250,14 +250,14 @@ main(int argc, char** argv)
     print_value("%llu", static_cast<unsigned long long>(pointCount(cloud2)));
     print_info(" (rows ");
     print_value("%lld", static_cast<long long>(N));
-    print_info(")  normals %s\n", used_input_normals ? "from the input" : "estimated (PCA)");
+    print_info(")  normals %s\n", normalsSource(used_input_normals, built.recomputed_normals).c_str());
     print_info("operator ");
     print_value("%s", operatorTypeName(p.type));
     print_info(" (%s)", op.symmetric ? "symmetric" : "not symmetric");
     printKernelParameters(p);
     print_info("\nnonzeros per row ");
     print_value("%.1f\n", static_cast<double>(op.stiffness.nonZeros()) / static_cast<double>(std::max<Eigen::Index>(N, 1)));
-    printLocalHeatTime(op.heat_time_scale);
+    printLocalHeatTime(op.heat_time_scale, built.selection);
     const CurvatureResolution& curvature = built.curvature;
     if (curvature.samples > 0) {
       print_info("sqrt(t) x curvature: median ");

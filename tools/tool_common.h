@@ -2137,6 +2137,7 @@ struct BuiltOperator
 {
   LaplaceOperator op;                                 ///< rows: the finite points, in cloud order
   HeatTimeSelection selection;                        ///< how the automatic rule chose t
+  std::size_t recomputed_normals = 0; ///< input normals that were unusable (NaN, zero) and re-estimated
   std::array<double, 3> seconds{};                    ///< areas, parameters, assembly (wall clock)
   std::array<std::size_t, kCellStatusCount> status{}; ///< cell status counts of the area estimation
   bool used_input_normals = false;                    ///< false: PCA normals were estimated
@@ -2196,6 +2197,7 @@ buildOperatorWith(const typename pcl::PointCloud<PointT>::Ptr& cloud,
   out.selection = laplacian.getHeatTimeSelection();
   out.seconds = laplacian.getStageSeconds();
   out.status = laplacian.getStatusCounts();
+  out.recomputed_normals = laplacian.getRecomputedNormalCount();
   return true;
 }
 
@@ -2374,17 +2376,35 @@ printKernelParameters(const OperatorParameters& p)
                              p.delta / std::sqrt(p.t));
 }
 
+/** \brief How the operator's normals were obtained, for the tools' summaries: "from the input",
+ *  "from the input (K of them re-estimated by PCA: zero or non-finite there)" or "estimated (PCA)". */
+inline std::string
+normalsSource(bool used_input_normals, std::size_t recomputed)
+{
+  if (!used_input_normals)
+    return "estimated (PCA)";
+  if (recomputed == 0)
+    return "from the input";
+  return "from the input (" + std::to_string(recomputed) + " of them re-estimated by PCA: zero or non-finite there)";
+}
+
 /** \brief "local heat time: t_i = t rho_i, rho A to B" and a newline, if the operator has a local
- *  heat time (LaplaceOperator::heat_time_scale not empty); nothing otherwise. */
+ *  heat time (LaplaceOperator::heat_time_scale not empty), saying why when the automatic rule
+ *  turned to it (HeatTimeSelection::switched_to_local_heat_time); nothing otherwise. */
 inline void
-printLocalHeatTime(const Eigen::VectorXd& heat_time_scale)
+printLocalHeatTime(const Eigen::VectorXd& heat_time_scale, const HeatTimeSelection& selection)
 {
   if (heat_time_scale.size() == 0)
     return;
   pcl::console::print_info("local heat time: t_i = t rho_i, rho ");
   pcl::console::print_value("%.3g", heat_time_scale.minCoeff());
   pcl::console::print_info(" to ");
-  pcl::console::print_value("%.3g\n", heat_time_scale.maxCoeff());
+  pcl::console::print_value("%.3g", heat_time_scale.maxCoeff());
+  if (selection.switched_to_local_heat_time)
+    pcl::console::print_info(" (chosen automatically: one t left %.1f %% of the sampled points unresolved, a part "
+                             "sampled far more coarsely than the rest)",
+                             100.0 * selection.one_t_unresolved_share);
+  pcl::console::print_info("\n");
 }
 
 } // namespace tools

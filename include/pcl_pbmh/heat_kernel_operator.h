@@ -96,6 +96,14 @@ struct HeatKernelOptions
   /// second-order terms where rho != 1. Explicit and paper rules
   /// always use one t.
   bool local_heat_time = false;
+  /// Automatic rule with local_heat_time off: when one t leaves more than kUnresolvedShare of the
+  /// samples unresolved (HeatTimeSelection::unresolved_share: a part of the cloud sampled far more
+  /// coarsely than the rest, such as a small object scanned from afar beside a near one), the
+  /// selection is made again with the local heat time, and HeatTimeSelection records the switch.
+  /// Clouds of one density never switch (their share is 0). Measured: a 500-point unit sphere
+  /// beside an 8,000-point one, lambda_1 of the sparse sphere 0.73 with one t, 2.00 with the
+  /// switch (docs/OPERATOR.md, "Local heat time"). Set false to keep one t whatever the cloud.
+  bool local_heat_time_where_unresolved = true;
   /// Number of nearest points (self included) whose mean cell area sets rho_i. 64 points cover a
   /// radius of ~4.5 local spacings (about the kernel's reach at t = h^2) and average the cell-area
   /// noise of an irregular cloud down to ~7 %; 16 followed a density jump more closely but was noisier.
@@ -111,7 +119,28 @@ struct HeatTimeSelection
   double chosen_error = 0.0;  ///< moment error at chosen_factor
   double cutoff_factor = 0.0; ///< delta / sqrt(t) used
   bool converged = true; ///< false if no candidate passed (the one with the smallest error is used)
+  /// Share of the samples (those that vote) whose moment error at chosen_factor exceeds
+  /// kUnresolvedMomentError: points the chosen t does not resolve at all, which the 90th
+  /// percentile lets through when they are fewer than a tenth of the cloud (a sparse object beside
+  /// a dense one). Above kUnresolvedShare PointLaplacian turns to a local heat time
+  /// (HeatKernelOptions::local_heat_time_where_unresolved).
+  double unresolved_share = 0.0;
+  /// Whether PointLaplacian turned to a local heat time because of unresolved_share; the other
+  /// fields then describe the selection with the local heat time, and this the one t's share.
+  bool switched_to_local_heat_time = false;
+  double one_t_unresolved_share = 0.0;
 };
+
+/** \brief A sample's moment error (max(|m0 - 1|, anisotropy of M2)) above which its kernel does
+ *  not resolve its neighbourhood at all. The 90th percentiles the rule tests are 1e-4 to 0.025 on
+ *  every cloud it resolves, and no sample of a random, Fibonacci, blue-noise or open cloud measured
+ *  exceeded 0.2 at the chosen t; the 500-point sphere beside an 8,000-point one, whose eigenvalues
+ *  then came out 63 % low, measured 0.3-0.4 on every sample. */
+constexpr double kUnresolvedMomentError = 0.25;
+/** \brief Share of unresolved samples (HeatTimeSelection::unresolved_share) above which one heat
+ *  time is taken not to fit the cloud: 1 % (20 of the 2,000 samples), far above the 0 measured on
+ *  clouds of one density, and below the 5.9 % of a 500-point object beside an 8,000-point one. */
+constexpr double kUnresolvedShare = 0.01;
 
 /** \brief Sampling spacing h = sqrt(median cell area) (robust to a few huge or tiny cells). */
 double

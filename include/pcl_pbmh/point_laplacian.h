@@ -127,6 +127,10 @@ public:
   const std::array<double, 3>& getStageSeconds() const { return stage_seconds_; }
   /** \brief Cell status counts of the area estimation (zeros if areas were given). */
   const std::array<std::size_t, kCellStatusCount>& getStatusCounts() const { return status_counts_; }
+  /** \brief Given normals that were NaN, infinite or zero at a finite point and were re-estimated
+   *  by PCA in the last compute() (VoronoiAreaEstimation::getRecomputedNormalCount(); 0 when no
+   *  normals were given, all of them when every given normal was unusable). */
+  std::size_t getRecomputedNormalCount() const { return recomputed_normal_count_; }
   /** \brief Last error message (one line), empty after success. */
   const std::string& getLastError() const { return last_error_; }
 
@@ -148,6 +152,7 @@ private:
   HeatTimeSelection selection_;
   std::array<double, 3> stage_seconds_{{0.0, 0.0, 0.0}};
   std::array<std::size_t, kCellStatusCount> status_counts_{};
+  std::size_t recomputed_normal_count_ = 0;
   std::string last_error_;
   std::function<void(const char*, double)> progress_;
 

@@ -36,6 +36,7 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
   op = LaplaceOperator();
   last_error_.clear();
   status_counts_.fill(0);
+  recomputed_normal_count_ = 0;
   stage_seconds_ = {{0.0, 0.0, 0.0}};
   if (!input_)
     return fail("no input cloud was given");
@@ -86,6 +87,7 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
       if (areas->size() != cloud_size)
         return fail("Voronoi area estimation failed");
       status_counts_ = estimator.getStatusCounts();
+      recomputed_normal_count_ = normals_ ? estimator.getRecomputedNormalCount() : 0;
       estimated_normals = estimator.getNormals();
       used_areas_ = areas;
     }
@@ -150,11 +152,22 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
     const bool local_t = type_ == OperatorType::kPbmhb && options_.local_heat_time &&
                          (options_.rule == ParameterRule::kAutomatic ||
                           options_.rule == ParameterRule::kRelativeToSpacing);
-    const Eigen::VectorXd heat_time_scale =
+    Eigen::VectorXd heat_time_scale =
         local_t ? estimateLocalHeatTimeScale(points, areas, h, options_.local_heat_time_neighbours, threads_)
                 : Eigen::VectorXd();
+    selection_ = HeatTimeSelection();
     selectHeatKernelParameters(points, normals, sheet_noise, areas, heat_time_scale, h, max_radius, options_,
                                parameters, &selection_);
+    if (type_ == OperatorType::kPbmhb && options_.rule == ParameterRule::kAutomatic && !local_t &&
+        options_.local_heat_time_where_unresolved && selection_.unresolved_share > kUnresolvedShare) {
+      // One t does not fit the cloud (see HeatKernelOptions::local_heat_time_where_unresolved).
+      const double one_t_share = selection_.unresolved_share;
+      heat_time_scale = estimateLocalHeatTimeScale(points, areas, h, options_.local_heat_time_neighbours, threads_);
+      selectHeatKernelParameters(points, normals, sheet_noise, areas, heat_time_scale, h, max_radius, options_,
+                                 parameters, &selection_);
+      selection_.switched_to_local_heat_time = true;
+      selection_.one_t_unresolved_share = one_t_share;
+    }
     if (!(parameters.t > 0.0) || !(parameters.delta > 0.0) || !std::isfinite(parameters.t) ||
         !std::isfinite(parameters.delta))
       return fail("heat time t and cutoff delta must be positive and finite");
