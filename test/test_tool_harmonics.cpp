@@ -655,6 +655,22 @@ TEST_F(HarmonicsTools, FarCoordinatesKeepTheirPrecisionOrAreWarned)
 // Unusable normals in the file (zero or NaN) are re-estimated by PCA, and the summary says so
 // instead of "normals from the input" (the eigenvalues were right, the line was not: found by a
 // sweep of real-scan inputs). Usable normals: the plain line.
+// More bases than finite points: the message says whether -n was given or is the default
+// (salient's default is -last + 1 = 11; before, "option -n: 11 bases asked" for an -n nobody gave).
+TEST_F(HarmonicsTools, TooManyBasesNameTheDefault)
+{
+  writeShape("ten.pcd", pcl_pbmh::makeSphere(10, pcl_pbmh::Sampling::kFibonacci), false);
+  expectOneLineError(run("pcl_pbmh_salient", q("ten.pcd") + " " + q("o.pcd")));
+  EXPECT_NE(err_.find("option -n: 11 (the default) bases asked, the cloud has only 10 finite points"),
+            std::string::npos)
+      << err_;
+  expectOneLineError(run("pcl_pbmh_harmonics", q("ten.pcd") + " " + q("o.pcd")));
+  EXPECT_NE(err_.find("option -n: 100 (the default) bases asked"), std::string::npos) << err_;
+  expectOneLineError(run("pcl_pbmh_harmonics", q("ten.pcd") + " " + q("o.pcd") + " -n 12"));
+  EXPECT_NE(err_.find("option -n: 12 bases asked, the cloud has only 10 finite points"), std::string::npos) << err_;
+  EXPECT_FALSE(fs::exists(file("o.pcd")));
+}
+
 TEST_F(HarmonicsTools, ReestimatedInputNormalsAreCounted)
 {
   pcl_pbmh::ShapeSample sphere = pcl_pbmh::makeSphere(1000, pcl_pbmh::Sampling::kFibonacci);

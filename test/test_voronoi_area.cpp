@@ -351,6 +351,39 @@ TEST(VoronoiArea, MostCellsInvalidAreWarnedByTheLibrary)
   EXPECT_EQ(by_k_warning.find("no valid Voronoi cell"), std::string::npos) << by_k_warning;
 }
 
+TEST(VoronoiArea, ScanLinesFarDenserThanTheirSpacingGetTheirNormals)
+{
+  // A flat patch scanned in lines: 30 lines 1/30 apart, points 10x denser along each line. The 16
+  // nearest points of every point lie on its own line, so their PCA left the normal anywhere about
+  // the line: 96 % of the normals came out 90 degrees off (measured with the areas tool), and the
+  // operator built on them was wrong. The PCA neighbourhood now widens until it spans two
+  // directions: every normal is the plane's.
+  Cloud::Ptr c(new Cloud);
+  for (int line = 0; line < 30; ++line)
+    for (int k = 0; k <= 300; ++k)
+      c->push_back(pcl::PointXYZ(k / 300.0f, (line + 0.5f) / 30.0f, 0.0f));
+  Estimator est;
+  est.setInputCloud(c);
+  Areas out;
+  est.compute(out);
+  const auto normals = est.getNormals();
+  ASSERT_EQ(normals->size(), c->size());
+  std::size_t off = 0;
+  for (const auto& n : *normals)
+    off += std::abs(n.normal_z) < std::cos(1.0 * M_PI / 180.0) ? 1 : 0;
+  EXPECT_EQ(off, 0u);
+  // Interior cells: 1/300 x 1/30 each (exact for this lattice).
+  std::size_t interior = 0;
+  for (std::size_t i = 0; i < c->size(); ++i) {
+    const auto& p = (*c)[i];
+    if (p.x > 0.05f && p.x < 0.95f && p.y > 0.05f && p.y < 0.95f) {
+      ++interior;
+      EXPECT_NEAR(out[i].area, 1.0 / 9000.0, 1e-9) << i;
+    }
+  }
+  EXPECT_GT(interior, 6000u);
+}
+
 TEST(VoronoiArea, RandomSphereTotalAreaAndCertification)
 {
   const AreaRun r = run(randomSphere(16000, 7));

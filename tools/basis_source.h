@@ -189,6 +189,7 @@ struct BasisChoice
 {
   std::string path;         ///< -basis FILE; empty = compute
   std::int64_t n = 0;       ///< -n: number of bases to compute
+  bool n_given = false;     ///< whether -n was given (messages mark a default as such)
   OperatorChoice op;        ///< operator options (computing only)
   double memory_gib = 0.0;  ///< -memory_limit in GiB (computing only; 0 = no limit)
 };
@@ -207,8 +208,10 @@ parseBasisChoice(int argc, char** argv, std::int64_t default_n, BasisChoice& c, 
       }
     return true;
   }
-  if (parseInt64(argc, argv, "-n", c.n, 1, std::numeric_limits<int>::max(), error) == ParseResult::kError)
+  const ParseResult n_given = parseInt64(argc, argv, "-n", c.n, 1, std::numeric_limits<int>::max(), error);
+  if (n_given == ParseResult::kError)
     return false;
+  c.n_given = n_given == ParseResult::kOk;
   if (!parseOperatorChoice(argc, argv, true, c.op, error))
     return false;
   c.memory_gib = defaultMemoryLimitGiB();
@@ -237,8 +240,8 @@ obtainBasis(const pcl::PCLPointCloud2& cloud2, const Eigen::Matrix3Xd& points, c
   }
   const std::size_t finite = finiteRows(points).size();
   if (static_cast<std::size_t>(c.n) > finite) {
-    error = "option -n: " + std::to_string(c.n) + " bases asked, the cloud has only " + std::to_string(finite) +
-            " finite points";
+    error = "option -n: " + std::to_string(c.n) + (c.n_given ? "" : " (the default)") +
+            " bases asked, the cloud has only " + std::to_string(finite) + " finite points";
     return false;
   }
   BuiltOperator built;

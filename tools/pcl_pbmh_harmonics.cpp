@@ -151,7 +151,8 @@ main(int argc, char** argv)
         return fail("option " + o + " does not apply with -load_basis (the basis is not computed)");
 
   std::int64_t n = kDefaultBases;
-  if (parseInt64(argc, argv, "-n", n, 1, std::numeric_limits<int>::max(), error) == ParseResult::kError)
+  const ParseResult n_given = parseInt64(argc, argv, "-n", n, 1, std::numeric_limits<int>::max(), error);
+  if (n_given == ParseResult::kError)
     return fail(error);
   bool all_fields = false, fields_given = false;
   std::int64_t fields = kDefaultFields;
@@ -217,7 +218,8 @@ main(int argc, char** argv)
   }
   else {
     if (static_cast<std::size_t>(n) > finite_count)
-      return fail("option -n: " + std::to_string(n) + " bases asked, the cloud has only " +
+      return fail("option -n: " + std::to_string(n) + (n_given == ParseResult::kOk ? "" : " (the default)") +
+                  " bases asked, the cloud has only " +
                   std::to_string(finite_count) + " finite points");
     timer.stop();
     if (!buildOperator(cloud2, points, in_path, choice, common.quiet, built, error))

@@ -85,12 +85,13 @@ struct HeatKernelOptions
   /// a symmetric, slowly varying t_ij adds no first-order drift term (the derivative of that moment
   /// with respect to t vanishes); S stays symmetric, positive semidefinite, with S 1 = 0.
   /// Off by default, because it measured better only where the density really varies (docs/
-  /// OPERATOR.md, "Local heat time"): a unit sphere whose hemispheres differ 20:1 in density
-  /// (12,600 points) has its worst band-1..3 error (extrapolated as until 2026-12-20, 2 mu(t) -
-  /// mu(2t); not re-measured since) go from 2.1 % to 1.2 % with 43 %
-  /// fewer nonzeros; 5:1 from 0.42 % to 0.30 %; but uniformly random clouds get 1.5x the nonzeros
-  /// and mixed accuracy (4,000 points: 1.0 % -> 1.4 %; 16,000: 0.38 % -> 0.12 %): their density
-  /// fluctuates on the kernel's own scale and the moment rule then picks a wider kernel. The "corrected" eigenvalues use the single reference
+  /// OPERATOR.md, "Local heat time", 2026-12-20): unit spheres whose hemispheres differ 5:1 and
+  /// 20:1 in density have their worst band-1..3 error go from 0.95 % to 0.23 % and from 2.0 % to
+  /// 1.1 % with fewer nonzeros, but uniformly random clouds get 1.5x the nonzeros and mixed
+  /// accuracy (4,000 points: 0.91 % -> 1.0 %; 16,000: 0.41 % -> 0.08 %): their density fluctuates
+  /// on the kernel's own scale and the moment rule then picks a wider kernel. Where one t leaves
+  /// part of the cloud unresolved, the automatic rule turns to it by itself
+  /// (local_heat_time_where_unresolved). The "corrected" eigenvalues use the single reference
   /// t and are not meaningful with a local t. The extrapolated ones are: doubling every t_ij
   /// removes the linear bias whatever rho, and the reference-t correction inside them only changes
   /// second-order terms where rho != 1. Explicit and paper rules

@@ -73,6 +73,13 @@ struct MinUnionFind
 constexpr int kClusterQueryFactor = 16;
 // In radius mode the ball doubles at most this many times.
 constexpr int kMaxRadiusDoublings = 6;
+// An estimated normal's PCA neighbourhood counts as a line when its middle covariance eigenvalue is
+// below this share of the largest (the points' spread across the line under a tenth of the spread
+// along it): a scan line sampled 8 or more times more densely than the lines are apart puts all 16
+// nearest points on one line, and the normal came out 39 degrees off at the median (55 % of them
+// more than 30 degrees). Ordinary neighbourhoods, even of lattices 4-7 times finer along one
+// direction, are far above it.
+constexpr double kLinearNeighbourhood = 0.01;
 // Default number of start neighbours k (setKSearch); also the rank that sets the boundary reach
 // in radius mode, which has no k of its own.
 constexpr int kDefaultStartNeighbours = 16;
@@ -220,6 +227,8 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computePoint(int i,
   const int k_start = k_;
   int q = k_start;
   double rad = search_radius_;
+  // Neighbours in the PCA of an estimated normal (kNN mode): k - 1, more where they lie along a line.
+  std::size_t pca_neighbours = static_cast<std::size_t>(std::max(k_start - 1, 0));
   // kNN mode, exact tree: only points with squared distance <= bound2 are asked for.
   double bound2 = std::numeric_limits<double>::infinity();
   int queries = 0;
@@ -372,27 +381,45 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computePoint(int i,
     }
 
     if (!normal_fixed) {
-      const std::size_t kn =
-          radius_mode_ ? s.neighbours.size() : static_cast<std::size_t>(k_start - 1);
-      if (s.neighbours.size() < kn && can_grow) {
+      if (!radius_mode_ && s.neighbours.size() < pca_neighbours && can_grow) {
         grow(0.0);
         continue;
       }
-      // PCA of the centre (offset 0) and the first kn non-duplicate neighbours, in double,
-      // relative to the centre: exact offsets, no single-pass cancellation.
-      const std::size_t cnt = std::min(kn, s.neighbours.size());
-      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-      for (std::size_t t = 0; t < cnt; ++t)
-        mean += Eigen::Vector3d(s.neighbours[t].x, s.neighbours[t].y, s.neighbours[t].z);
-      mean /= static_cast<double>(cnt + 1);
-      Eigen::Matrix3d cov = mean * mean.transpose();
-      for (std::size_t t = 0; t < cnt; ++t) {
-        const Eigen::Vector3d d =
-            Eigen::Vector3d(s.neighbours[t].x, s.neighbours[t].y, s.neighbours[t].z) - mean;
-        cov.noalias() += d * d.transpose();
-      }
+      // PCA of the centre (offset 0) and the first pca_neighbours non-duplicate neighbours (radius
+      // mode: all of them), in double, relative to the centre: exact offsets, no single-pass
+      // cancellation.
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-      es.computeDirect(cov);
+      bool refetch = false;
+      for (;;) {
+        const std::size_t cnt = radius_mode_ ? s.neighbours.size() : std::min(pca_neighbours, s.neighbours.size());
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        for (std::size_t t = 0; t < cnt; ++t)
+          mean += Eigen::Vector3d(s.neighbours[t].x, s.neighbours[t].y, s.neighbours[t].z);
+        mean /= static_cast<double>(cnt + 1);
+        Eigen::Matrix3d cov = mean * mean.transpose();
+        for (std::size_t t = 0; t < cnt; ++t) {
+          const Eigen::Vector3d d =
+              Eigen::Vector3d(s.neighbours[t].x, s.neighbours[t].y, s.neighbours[t].z) - mean;
+          cov.noalias() += d * d.transpose();
+        }
+        es.computeDirect(cov);
+        // Points along one line (a scan line sampled far more densely than the lines are apart)
+        // leave the normal undefined about that line: take twice the neighbours, until they span
+        // two directions or no more can be had (a truly linear cloud stays as it is).
+        const bool linear = es.eigenvalues()(1) < detail::kLinearNeighbourhood * es.eigenvalues()(2);
+        const std::size_t widest = static_cast<std::size_t>(std::max(max_neighbours_ - 1, 1));
+        if (radius_mode_ || !linear || pca_neighbours >= widest || cnt < pca_neighbours)
+          break; // cnt < pca_neighbours: every neighbour there is was used
+        pca_neighbours = std::min(2 * pca_neighbours, widest);
+        if (s.neighbours.size() < pca_neighbours && can_grow) {
+          refetch = true;
+          break;
+        }
+      }
+      if (refetch) {
+        grow(0.0);
+        continue;
+      }
       normal = es.eigenvectors().col(0).normalized();
       const double sum = es.eigenvalues().sum();
       res.curvature = sum > 0.0 ? std::max(0.0, es.eigenvalues()(0)) / sum : 0.0;
