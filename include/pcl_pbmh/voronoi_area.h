@@ -580,11 +580,6 @@ private:
     std::vector<Neighbour> neighbours;
     std::vector<int> duplicates;
     TangentVoronoiCell cell;
-    /// The last start query of this thread (kNN mode, exact tree): its k, position and squared
-    /// k-th distance bound the next one's (see computePoint); unset while seed_k is 0.
-    int seed_k = 0;
-    double seed_xyz[3] = {0.0, 0.0, 0.0};
-    double seed_kth2 = 0.0;
   };
 
   /// Result for one point.

@@ -242,26 +242,8 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computePoint(int i,
       if (radius_mode_) {
         found = exact_tree_->radius(qd, rad, s.indices, s.exact_sqr_distances);
       }
-      else if (queries == 1 && s.seed_k == q) {
-        // The start query, bounded by the thread's previous one: its q nearest lie within
-        // d_q(prev) + |p - prev| of p (triangle inequality), so that bound (with slack for
-        // round-off) loses none of p's q nearest, and the result is the unbounded one. Rows run
-        // in spatial order, so the bound is tight and prunes from the first leaf on.
-        const double ex = qd[0] - s.seed_xyz[0], ey = qd[1] - s.seed_xyz[1], ez = qd[2] - s.seed_xyz[2];
-        const double reach = std::sqrt(s.seed_kth2) + std::sqrt(ex * ex + ey * ey + ez * ez);
-        found = exact_tree_->nearestK(qd, q, s.indices, s.exact_sqr_distances, reach * reach * (1.0 + 1e-9));
-        if (found < q) // only round-off could do this: ask again without the bound
-          found = exact_tree_->nearestK(qd, q, s.indices, s.exact_sqr_distances, bound2);
-      }
       else {
         found = exact_tree_->nearestK(qd, q, s.indices, s.exact_sqr_distances, bound2);
-      }
-      if (queries == 1 && !radius_mode_ && found == q && q > 0) {
-        s.seed_k = q;
-        s.seed_xyz[0] = qd[0];
-        s.seed_xyz[1] = qd[1];
-        s.seed_xyz[2] = qd[2];
-        s.seed_kth2 = s.exact_sqr_distances[static_cast<std::size_t>(q) - 1];
       }
     }
     else {
