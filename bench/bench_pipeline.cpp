@@ -74,7 +74,10 @@ struct Options
   unsigned int threads = 0;
   std::string csv, json, label;
   bool extrapolate = true;
-  bool local_t = false; ///< --local-t: a heat time per pair (HeatKernelOptions::local_heat_time, off by default as in the library)
+  /// --local-t: a heat time per pair (HeatKernelOptions::local_heat_time). Without it one t: the
+  /// benchmark calls the stages itself and does not make PointLaplacian's switch to a local t
+  /// where one t leaves samples unresolved, which its spheres never do (unresolved share 0).
+  bool local_t = false;
   pcl_pbmh::Factorization factorization = pcl_pbmh::Factorization::kCholmodSupernodal;
   pcl_pbmh::EigenMethod method = pcl_pbmh::EigenMethod::kAutomatic; ///< the library's default
   int block_size = 0; ///< 0: library default

@@ -558,7 +558,7 @@ constexpr int kStartRestarts = 1000;
 /// Fibonacci points: 11 iterations 24.8 s against the direct 40.5 s), so a trial past 40 has cost
 /// more than the solve it was to save. Without the cap a preconditioner that misses a coupling
 /// (scan lines 3 spacings apart, whose sparsified operator keeps only the lines) ran the full
-/// max_iterations, 100-165 s on 11,000 points, before the direct solve took 2 s.
+/// max_iterations, 37-165 s on 11,000 points (machine load decided), before the direct solve took 2 s.
 constexpr int kTrialLobpcgIterations = 40;
 /// The coarse start (coarse_space.h) is used when there are at least this many aggregates per
 /// column of the LOBPCG block: the m lowest eigenvectors of a pencil of dimension count resolve
@@ -1123,8 +1123,10 @@ solveSmallestEigenpairs(const Eigen::SparseMatrix<double>& stiffness, const Eige
         finishResult(result);
         return true;
       }
-      const double trial_seconds = secondsSince(trial_start);
-      const int trial_iterations = result.lobpcg_iterations;
+      // Only a trial that ran and failed is recorded: a path found not to apply (no coarse
+      // start, no graph Laplacian, too little sparsified) costs the screening only.
+      const double trial_seconds = outcome == PathOutcome::kFailed ? secondsSince(trial_start) : 0.0;
+      const int trial_iterations = outcome == PathOutcome::kFailed ? result.lobpcg_iterations : 0;
       result = EigenSolverResult();
       error.clear();
       if (!solveSmallestEigenpairs(stiffness, mass, n, chosen, result, error))

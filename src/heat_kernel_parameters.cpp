@@ -250,7 +250,7 @@ validateHeatKernelOptions(const HeatKernelOptions& o)
     require(finite(o.smallest_cutoff_factor) && o.smallest_cutoff_factor > 0.0,
             "smallest_cutoff_factor must be positive and finite");
   }
-  if (o.local_heat_time)
+  if (o.local_heat_time || (o.rule == ParameterRule::kAutomatic && o.local_heat_time_where_unresolved))
     require(o.local_heat_time_neighbours >= 1, "local_heat_time_neighbours must be at least 1");
 }
 

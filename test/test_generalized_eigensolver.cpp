@@ -544,6 +544,9 @@ TEST(GeneralizedEigensolver, AutomaticMethodSwitchesToLobpcgWhenTheDirectSolveDo
   automatic.memory_limit_bytes = direct_bytes;
   ASSERT_TRUE(solveSmallestEigenpairs(S, mass, n, automatic, fits, error)) << error;
   EXPECT_EQ(fits.lobpcg_iterations, 0); // the direct solve
+  EXPECT_EQ(fits.start_aggregates, 0);
+  EXPECT_EQ(fits.abandoned_seconds, 0.0); // no LOBPCG trial ran (no coarse start): nothing given up
+  EXPECT_EQ(fits.abandoned_lobpcg_iterations, 0);
   EXPECT_EQ(estimateEigenSolverBytes(S.rows(), S.nonZeros(), n, automatic), direct_bytes);
   automatic.memory_limit_bytes = (direct_bytes + lobpcg_bytes) / 2;
   EXPECT_EQ(estimateEigenSolverBytes(S.rows(), S.nonZeros(), n, automatic), lobpcg_bytes);

@@ -369,7 +369,7 @@ TEST(ManifoldHarmonics, PreconditionerRatioFollowsTheOperatorsKernelWidth)
 // Scan lines: a unit sphere sampled on 20 rings of constant latitude, 10x denser along each ring
 // than between rings (5,098 points, exact normals). The sparsified preconditioner of the default
 // method's LOBPCG trial misses enough of the coupling across rings that the LOBPCG does not
-// converge; the trial is then given up after its 40 iterations (before: the full 1,000, 100-165 s
+// converge; the trial is then given up after its 40 iterations (before: the full 1,000, 37-165 s
 // on an 11,000-point cloud of this kind, for a direct solve of 2 s) and the direct solve answers,
 // with the eigenvalues it gives on its own.
 TEST(ManifoldHarmonics, AGivenUpLobpcgTrialIsShortAndTheDirectSolveAnswers)

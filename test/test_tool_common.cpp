@@ -530,6 +530,9 @@ TEST(ToolCommonFields, AppendKeepsInputFieldsAndReplaces)
   EXPECT_FALSE(appendFields(c2, {"a", "a"}, Eigen::MatrixXd::Zero(5, 2), pcl::PCLPointField::FLOAT32, error));
   EXPECT_EQ(c2.fields.size(), fields_before);
   EXPECT_FALSE(toPointNormal(toCloud2(smallCloud(3)), back, error));
+  // A caller's x, y, z matrix of another size is refused, not read out of bounds.
+  EXPECT_FALSE(toPointNormal(c2, Eigen::Matrix3Xd::Zero(3, 2), back, error));
+  EXPECT_NE(error.find("2 columns for 5 points"), std::string::npos) << error;
 }
 
 TEST(ToolCommonFields, IntegerFieldsAppended)

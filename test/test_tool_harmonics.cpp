@@ -652,9 +652,6 @@ TEST_F(HarmonicsTools, FarCoordinatesKeepTheirPrecisionOrAreWarned)
   EXPECT_EQ(err_.find("as float"), std::string::npos) << err_;
 }
 
-// Unusable normals in the file (zero or NaN) are re-estimated by PCA, and the summary says so
-// instead of "normals from the input" (the eigenvalues were right, the line was not: found by a
-// sweep of real-scan inputs). Usable normals: the plain line.
 // More bases than finite points: the message says whether -n was given or is the default
 // (salient's default is -last + 1 = 11; before, "option -n: 11 bases asked" for an -n nobody gave).
 TEST_F(HarmonicsTools, TooManyBasesNameTheDefault)
@@ -671,6 +668,9 @@ TEST_F(HarmonicsTools, TooManyBasesNameTheDefault)
   EXPECT_FALSE(fs::exists(file("o.pcd")));
 }
 
+// Unusable normals in the file (zero or NaN) are re-estimated by PCA, and the summary says so
+// instead of "normals from the input" (the eigenvalues were right, the line was not: found by a
+// sweep of real-scan inputs). Usable normals: the plain line.
 TEST_F(HarmonicsTools, ReestimatedInputNormalsAreCounted)
 {
   pcl_pbmh::ShapeSample sphere = pcl_pbmh::makeSphere(1000, pcl_pbmh::Sampling::kFibonacci);

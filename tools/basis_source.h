@@ -172,10 +172,12 @@ solveBasis(const LaplaceOperator& op, std::int64_t n, EigenvalueEstimate reporte
     error = "cannot compute the basis: " + error;
     return false;
   }
-  if (stats.abandoned_seconds > 0.0 && stats.abandoned_lobpcg_iterations > 0)
+  if (stats.abandoned_seconds > 0.0)
     printStage(quiet,
-               ("eigen LOBPCG trial (no convergence in " + std::to_string(stats.abandoned_lobpcg_iterations) +
-                " iterations: solved directly)")
+               (stats.abandoned_lobpcg_iterations > 0
+                    ? "eigen LOBPCG trial (no convergence in " + std::to_string(stats.abandoned_lobpcg_iterations) +
+                          " iterations: solved directly)"
+                    : std::string("eigen LOBPCG trial (given up before iterating: solved directly)"))
                    .c_str(),
                stats.abandoned_seconds);
   printStage(quiet, "eigen factorisation", stats.factorization_seconds);

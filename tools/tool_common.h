@@ -755,6 +755,11 @@ toPointNormal(const pcl::PCLPointCloud2& cloud, const Eigen::Matrix3Xd& p, pcl::
     error = "cloud has no normal_x, normal_y, normal_z fields";
     return false;
   }
+  if (static_cast<std::uint64_t>(p.cols()) != pointCount(cloud)) {
+    error = "x, y, z matrix has " + std::to_string(p.cols()) + " columns for " + std::to_string(pointCount(cloud)) +
+            " points";
+    return false;
+  }
   const bool flush = subnormalCoordinatesAreNegligible(finiteBox(p).extent());
   const char* names[7] = {"x", "y", "z", "normal_x", "normal_y", "normal_z", "curvature"};
   std::vector<double> c[7];

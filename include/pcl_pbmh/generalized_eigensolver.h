@@ -44,7 +44,9 @@ enum class EigenMethod {
   /// (1.6x faster than the direct solve at 50,000 Fibonacci points, 100 bases, with a fifth of
   /// the factor; docs/BENCHMARKS.md), falling back to kBlockLanczos if it fails there (this trial
   /// gets at most 40 iterations, past which the direct solve is cheaper; its time is
-  /// EigenSolverResult::abandoned_seconds); else
+  /// EigenSolverResult::abandoned_seconds; a cloud whose LOBPCG would have needed more gets the
+  /// direct solve's eigenpairs, equal within the tolerances, the vectors of a multiple eigenvalue
+  /// possibly another basis of its space); else
   /// kBlockLanczos if its estimate (estimateEigenSolverBytes) fits memory_limit_bytes; else
   /// kPreconditionedLobpcg with whichever start applies. Small problems (no coarse start) thus
   /// keep the direct solve, as fast there and exact in fewer steps.
@@ -136,9 +138,10 @@ struct EigenSolverResult
   bool reordered_products = false;
   double factorization_seconds = 0.0;
   double iteration_seconds = 0.0;
-  /// kAutomatic: seconds of a LOBPCG trial that was given up (no convergence within its 40
-  /// iterations, or its factor over the limit) before the direct solve ran; 0 when none was. Not
-  /// part of factorization_seconds or iteration_seconds, which are the solve that answered.
+  /// kAutomatic: seconds of a LOBPCG trial that ran and was given up (no convergence within its 40
+  /// iterations, or its factor over the limit) before the direct solve ran; 0 when none was (also
+  /// when the trial's path did not apply: no coarse start, say). Not part of factorization_seconds
+  /// or iteration_seconds, which are the solve that answered.
   double abandoned_seconds = 0.0;
   int abandoned_lobpcg_iterations = 0; ///< the LOBPCG iterations of that trial
   std::size_t factor_nonzeros = 0;

@@ -104,6 +104,8 @@ struct HeatKernelOptions
   /// Clouds of one density never switch (their share is 0). Measured: a 500-point unit sphere
   /// beside an 8,000-point one, lambda_1 of the sparse sphere 0.73 with one t, 2.00 with the
   /// switch (docs/OPERATOR.md, "Local heat time"). Set false to keep one t whatever the cloud.
+  /// Acted on by PointLaplacian (and so ManifoldHarmonics and the tools); a direct caller of
+  /// selectHeatKernelParameters() gets HeatTimeSelection::unresolved_share and decides itself.
   bool local_heat_time_where_unresolved = true;
   /// Number of nearest points (self included) whose mean cell area sets rho_i. 64 points cover a
   /// radius of ~4.5 local spacings (about the kernel's reach at t = h^2) and average the cell-area

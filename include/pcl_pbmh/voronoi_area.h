@@ -315,7 +315,10 @@ constexpr double kCurvedNeighbourhoodVariation = 0.1;
  * discarding the point. If no normals are set (unlike other FeatureFromNormals classes this is
  * not an error), each normal is estimated by PCA of the same kNN neighbourhood used for the cell:
  * the point (duplicates count once) and its first k - 1 non-duplicate neighbours (k = the start
- * k of setKSearch; in radius mode all points of the first ball), with the covariance accumulated in
+ * k of setKSearch; in radius mode all points of the first ball; in kNN mode twice as many, again
+ * and again up to getMaxNeighbours(), while they lie along one line, i.e. while the middle
+ * covariance eigenvalue is below 1 % of the largest: a scan line sampled far more densely than the
+ * lines are apart), with the covariance accumulated in
  * double relative to the query point (PCL's single-pass covariance in float loses digits for
  * clouds far from the origin). Estimated normals are oriented towards the view point (default
  * origin, like pcl::NormalEstimation) and are available from getNormals() with curvature

@@ -37,6 +37,7 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
   last_error_.clear();
   status_counts_.fill(0);
   recomputed_normal_count_ = 0;
+  selection_ = HeatTimeSelection();
   stage_seconds_ = {{0.0, 0.0, 0.0}};
   if (!input_)
     return fail("no input cloud was given");
@@ -155,7 +156,6 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
     Eigen::VectorXd heat_time_scale =
         local_t ? estimateLocalHeatTimeScale(points, areas, h, options_.local_heat_time_neighbours, threads_)
                 : Eigen::VectorXd();
-    selection_ = HeatTimeSelection();
     selectHeatKernelParameters(points, normals, sheet_noise, areas, heat_time_scale, h, max_radius, options_,
                                parameters, &selection_);
     if (type_ == OperatorType::kPbmhb && options_.rule == ParameterRule::kAutomatic && !local_t &&

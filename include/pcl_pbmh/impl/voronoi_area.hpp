@@ -387,7 +387,8 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computePoint(int i,
         es.computeDirect(cov);
         // Points along one line (a scan line sampled far more densely than the lines are apart)
         // leave the normal undefined about that line: take twice the neighbours, until they span
-        // two directions or no more can be had (a truly linear cloud stays as it is).
+        // two directions or no more can be had (a truly linear cloud then gets an arbitrary
+        // normal from up to getMaxNeighbours() points, as it did from k).
         const bool linear = es.eigenvalues()(1) < detail::kLinearNeighbourhood * es.eigenvalues()(2);
         const std::size_t widest = static_cast<std::size_t>(std::max(max_neighbours_ - 1, 1));
         if (radius_mode_ || !linear || pca_neighbours >= widest || cnt < pca_neighbours)
