@@ -118,6 +118,15 @@ spacingFromAreas(const Eigen::VectorXd& areas, const Eigen::VectorXi& multiplici
   return std::sqrt(median(sites));
 }
 
+double
+coarsePartDensityRatio(const Eigen::VectorXd& heat_time_scale)
+{
+  if (heat_time_scale.size() == 0)
+    return std::numeric_limits<double>::quiet_NaN();
+  const std::vector<double> rho(heat_time_scale.data(), heat_time_scale.data() + heat_time_scale.size());
+  return percentile(rho, 0.99) / percentile(rho, 0.5);
+}
+
 Eigen::VectorXd
 estimateLocalHeatTimeScale(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& areas, double spacing,
                            int neighbours, unsigned int num_threads)

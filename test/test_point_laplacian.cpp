@@ -545,7 +545,7 @@ TEST(PointLaplacian, LocalHeatTimeScaleIsExactOrderAndScaleInvariant)
 // leaves the sparse one unresolved: 6 % of the samples, past the 90th percentile the moment test
 // reads, so it passed, and the sparse sphere's first band came out 0.73 instead of 2 (measured
 // with the tools). The automatic rule now turns to the local heat time there; a cloud of one
-// density never does (share 0).
+// density does not (share 0, or, noisy, a density ratio of about 1).
 TEST(PointLaplacian, AnUnresolvedPartTurnsTheRuleToALocalHeatTime)
 {
   const Cloud::Ptr dense = positions(makeSphere(8000, Sampling::kFibonacci));
@@ -574,10 +574,19 @@ TEST(PointLaplacian, AnUnresolvedPartTurnsTheRuleToALocalHeatTime)
     EXPECT_NEAR(with_switch(i), 2.0, 0.04) << i;
   EXPECT_LT(without(2), 1.0);
 
+  EXPECT_NEAR(coarsePartDensityRatio(a.heat_time_scale), 16.0, 0.5); // 8,000 / 500 points per sphere
+
   PointLaplacian<pcl::PointXYZ> random;
   defaultOperator(positions(makeSphere(4000, Sampling::kRandom, 1)), &random);
   EXPECT_EQ(random.getHeatTimeSelection().unresolved_share, 0.0);
   EXPECT_FALSE(random.getHeatTimeSelection().switched_to_local_heat_time);
+  // Noise of 5 % of the radius leaves most samples unresolved too, but the cloud has one density
+  // (coarsePartDensityRatio ~1.3): a local t, about 1 everywhere, is no cure, and none is taken.
+  PointLaplacian<pcl::PointXYZ> noisy;
+  const LaplaceOperator n = defaultOperator(positions(makeNoisySphere(4000, 0.05)), &noisy);
+  EXPECT_GT(noisy.getHeatTimeSelection().unresolved_share, 0.5);
+  EXPECT_FALSE(noisy.getHeatTimeSelection().switched_to_local_heat_time);
+  EXPECT_EQ(n.heat_time_scale.size(), 0);
 }
 
 // A unit sphere whose upper hemisphere is 20 times denser than the lower one (3,150 points). With a

@@ -98,10 +98,12 @@ struct HeatKernelOptions
   /// always use one t.
   bool local_heat_time = false;
   /// Automatic rule with local_heat_time off: when one t leaves more than kUnresolvedShare of the
-  /// samples unresolved (HeatTimeSelection::unresolved_share: a part of the cloud sampled far more
-  /// coarsely than the rest, such as a small object scanned from afar beside a near one), the
-  /// selection is made again with the local heat time, and HeatTimeSelection records the switch.
-  /// Clouds of one density never switch (their share is 0). Measured: a 500-point unit sphere
+  /// samples unresolved (HeatTimeSelection::unresolved_share) and the cloud holds a part sampled
+  /// far more coarsely than the rest (coarsePartDensityRatio() at least kCoarsePartDensityRatio:
+  /// a small object scanned from afar beside a near one), the selection is made again with the
+  /// local heat time, and HeatTimeSelection records the switch. Clouds of one density never switch
+  /// (noisy or strongly curved ones can leave samples unresolved, but their density ratio is
+  /// about 1). Measured: a 500-point unit sphere
   /// beside an 8,000-point one, lambda_1 of the sparse sphere 0.73 with one t, 2.00 with the
   /// switch (docs/OPERATOR.md, "Local heat time"). Set false to keep one t whatever the cloud.
   /// Acted on by PointLaplacian (and so ManifoldHarmonics and the tools); a direct caller of
@@ -144,6 +146,18 @@ constexpr double kUnresolvedMomentError = 0.25;
  *  time is taken not to fit the cloud: 1 % (20 of the 2,000 samples), far above the 0 measured on
  *  clouds of one density, and below the 5.9 % of a 500-point object beside an 8,000-point one. */
 constexpr double kUnresolvedShare = 0.01;
+/** \brief 99th percentile over the median of the local heat-time factors rho_i
+ *  (estimateLocalHeatTimeScale): how much coarser, in cell area, the coarsest percent of the cloud
+ *  is sampled than its typical part. 1 on a cloud of one density; 16 for a 500-point sphere
+ *  beside an 8,000-point one of the same size. NaN for an empty input. */
+double
+coarsePartDensityRatio(const Eigen::VectorXd& heat_time_scale);
+/** \brief coarsePartDensityRatio() from which unresolved samples are taken to come from a part
+ *  sampled more coarsely (PointLaplacian's switch to a local heat time): 2, two rungs of the
+ *  automatic rule's ladder (sqrt 2 apart in t). Unresolved samples of a cloud of one density come
+ *  from noise or curvature (noisy spheres measured 1.2-1.3, a thin random torus 1.4), which a
+ *  local t does not cure. */
+constexpr double kCoarsePartDensityRatio = 2.0;
 
 /** \brief Sampling spacing h = sqrt(median cell area) (robust to a few huge or tiny cells). */
 double

@@ -160,13 +160,20 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
                                parameters, &selection_);
     if (type_ == OperatorType::kPbmhb && options_.rule == ParameterRule::kAutomatic && !local_t &&
         options_.local_heat_time_where_unresolved && selection_.unresolved_share > kUnresolvedShare) {
-      // One t does not fit the cloud (see HeatKernelOptions::local_heat_time_where_unresolved).
-      const double one_t_share = selection_.unresolved_share;
-      heat_time_scale = estimateLocalHeatTimeScale(points, areas, h, options_.local_heat_time_neighbours, threads_);
-      selectHeatKernelParameters(points, normals, sheet_noise, areas, heat_time_scale, h, max_radius, options_,
-                                 parameters, &selection_);
-      selection_.switched_to_local_heat_time = true;
-      selection_.one_t_unresolved_share = one_t_share;
+      // One t may not fit the cloud (see HeatKernelOptions::local_heat_time_where_unresolved):
+      // switch where the cloud really holds a part sampled far more coarsely, i.e. where the local
+      // density varies by kCoarsePartDensityRatio or more; noise or curvature on the kernel's
+      // scale also leave samples unresolved, and a local t, about 1 everywhere there, is no cure.
+      const Eigen::VectorXd rho =
+          estimateLocalHeatTimeScale(points, areas, h, options_.local_heat_time_neighbours, threads_);
+      if (coarsePartDensityRatio(rho) >= kCoarsePartDensityRatio) {
+        const double one_t_share = selection_.unresolved_share;
+        heat_time_scale = rho;
+        selectHeatKernelParameters(points, normals, sheet_noise, areas, heat_time_scale, h, max_radius, options_,
+                                   parameters, &selection_);
+        selection_.switched_to_local_heat_time = true;
+        selection_.one_t_unresolved_share = one_t_share;
+      }
     }
     if (!(parameters.t > 0.0) || !(parameters.delta > 0.0) || !std::isfinite(parameters.t) ||
         !std::isfinite(parameters.delta))
