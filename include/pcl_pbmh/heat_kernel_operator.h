@@ -127,8 +127,9 @@ struct HeatTimeSelection
   /// Share of the samples (those that vote) whose moment error at chosen_factor exceeds
   /// kUnresolvedMomentError: points the chosen t does not resolve at all, which the 90th
   /// percentile lets through when they are fewer than a tenth of the cloud (a sparse object beside
-  /// a dense one). Above kUnresolvedShare PointLaplacian turns to a local heat time
-  /// (HeatKernelOptions::local_heat_time_where_unresolved).
+  /// a dense one; noise or curvature on the kernel's scale raise it too). Above kUnresolvedShare,
+  /// where coarsePartDensityRatio() is at least kCoarsePartDensityRatio, PointLaplacian turns to
+  /// a local heat time (HeatKernelOptions::local_heat_time_where_unresolved).
   double unresolved_share = 0.0;
   /// Whether PointLaplacian turned to a local heat time because of unresolved_share; the other
   /// fields then describe the selection with the local heat time, and this the one t's share.
