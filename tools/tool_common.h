@@ -2280,7 +2280,7 @@ warnIfMostCellsAreInvalid(const std::array<std::size_t, kCellStatusCount>& statu
 {
   const std::size_t invalid = invalidCellCount(status);
   const std::size_t finite = status[static_cast<int>(CellStatus::kValid)] + invalid;
-  if (finite > 0 && 2 * invalid > finite)
+  if (mostCellsAreInvalid(status))
     pcl::console::print_warn("Warning: %zu of %zu cells are not valid Voronoi cells (open, slim, uncertified or "
                              "isolated): the cloud does not look like a sampled surface (collinear points, or too "
                              "few neighbours), and results built on it are not meaningful\n",

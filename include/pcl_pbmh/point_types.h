@@ -61,6 +61,17 @@ invalidCellCount(const std::array<std::size_t, kCellStatusCount>& status)
   return invalid;
 }
 
+/** \brief Whether more than half of the finite points have no valid cell (invalidCellCount()):
+ *  the rule by which VoronoiAreaEstimation and the tools warn that a cloud does not look like a
+ *  sampled surface at this neighbourhood size. */
+inline bool
+mostCellsAreInvalid(const std::array<std::size_t, kCellStatusCount>& status)
+{
+  const std::size_t invalid = invalidCellCount(status);
+  const std::size_t finite = invalid + status[static_cast<int>(CellStatus::kValid)];
+  return finite > 0 && 2 * invalid > finite;
+}
+
 /** \brief Output of VoronoiAreaEstimation: the mass of a point in the PB-MHB operator.
  *
  * PCD fields:

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <exception>
 #include <sstream>
+#include <utility>
 
 namespace pcl_pbmh {
 
@@ -164,11 +165,11 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
       // switch where the cloud really holds a part sampled far more coarsely, i.e. where the local
       // density varies by kCoarsePartDensityRatio or more; noise or curvature on the kernel's
       // scale also leave samples unresolved, and a local t, about 1 everywhere there, is no cure.
-      const Eigen::VectorXd rho =
+      Eigen::VectorXd rho =
           estimateLocalHeatTimeScale(points, areas, h, options_.local_heat_time_neighbours, threads_);
       if (coarsePartDensityRatio(rho) >= kCoarsePartDensityRatio) {
         const double one_t_share = selection_.unresolved_share;
-        heat_time_scale = rho;
+        heat_time_scale = std::move(rho);
         selectHeatKernelParameters(points, normals, sheet_noise, areas, heat_time_scale, h, max_radius, options_,
                                    parameters, &selection_);
         selection_.switched_to_local_heat_time = true;

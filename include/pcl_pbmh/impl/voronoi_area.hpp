@@ -791,9 +791,9 @@ VoronoiAreaEstimation<PointInT, PointNT, PointOutT>::computeFeature(PointCloudOu
   // Most points without a valid cell: their areas are substitutes, and an operator built on them
   // describes the substitutes (a radius below the spacing gives every point area 0 or a guessed
   // disc). A surface has invalid cells only at its boundary and in defects.
-  const std::size_t finite_rows = rows - status_counts_[static_cast<int>(CellStatus::kNonFinite)];
-  const std::size_t invalid_rows = invalidCellCount(status_counts_);
-  if (finite_rows > 0 && 2 * invalid_rows > finite_rows) {
+  if (mostCellsAreInvalid(status_counts_)) {
+    const std::size_t finite_rows = rows - status_counts_[static_cast<int>(CellStatus::kNonFinite)];
+    const std::size_t invalid_rows = invalidCellCount(status_counts_);
     const std::size_t isolated = status_counts_[static_cast<int>(CellStatus::kIsolated)];
     PCL_WARN("[pcl_pbmh::VoronoiAreaEstimation::compute] %zu of %zu finite points have no valid Voronoi cell "
              "(%zu of them isolated: no neighbour %s); their areas are substitutes and results built on them "
