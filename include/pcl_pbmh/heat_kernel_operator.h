@@ -139,8 +139,9 @@ struct HeatTimeSelection
 
 /** \brief A sample's moment error (max(|m0 - 1|, anisotropy of M2)) above which its kernel does
  *  not resolve its neighbourhood at all. The 90th percentiles the rule tests are 1e-4 to 0.025 on
- *  every cloud it resolves, and no sample of a random, Fibonacci, blue-noise or open cloud measured
- *  exceeded 0.2 at the chosen t; the 500-point sphere beside an 8,000-point one, whose eigenvalues
+ *  every cloud it resolves, and no sample of the random, Fibonacci and open clouds measured
+ *  (spheres, a square, a hemisphere) exceeded 0.25 at the chosen t (their 99th percentiles
+ *  0.0003-0.18); the 500-point sphere beside an 8,000-point one, whose eigenvalues
  *  then came out 63 % low, measured 0.3-0.4 on every sample. */
 constexpr double kUnresolvedMomentError = 0.25;
 /** \brief Share of unresolved samples (HeatTimeSelection::unresolved_share) above which one heat
