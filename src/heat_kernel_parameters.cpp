@@ -312,67 +312,90 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     const Eigen::Index samples = std::min<Eigen::Index>(N, std::max(1, options.moment_samples));
     // Samples: deterministic stride over the whole index range. Their neighbourhoods are found
     // once, out to the widest pair of the widest rung: every later candidate (the refinement's
-    // lie between two rungs) is narrower, and the loop below cuts each at its own c sqrt(t).
+    // lie between two rungs) is narrower, and the loop below cuts each at its own c sqrt(t). Only
+    // the aliasing check may look further; it collects again, wider, where it has to.
     std::vector<int> sample_index(static_cast<std::size_t>(samples));
-    std::vector<double> sample_reach(static_cast<std::size_t>(samples));
-    const double widest_rung = *std::max_element(factors.begin(), factors.end());
-    for (Eigen::Index s = 0; s < samples; ++s) {
-      const Eigen::Index i = (s * N) / samples;
-      const double rho = local ? 0.5 * (heat_time_scale(i) + rho_max) : 1.0;
-      sample_index[static_cast<std::size_t>(s)] = static_cast<int>(i);
-      sample_reach[static_cast<std::size_t>(s)] = c * std::sqrt(widest_rung * h2 * rho) * (1.0 + 1e-6) + 1e-6 * spacing;
-    }
-    std::vector<std::vector<int>> near =
-        detail::pointsNearQueries(points, sample_index, sample_reach, static_cast<int>(detail::resolveThreads(0)));
+    for (Eigen::Index s = 0; s < samples; ++s)
+      sample_index[static_cast<std::size_t>(s)] = static_cast<int>((s * N) / samples);
     const double m0_expected = 1.0 - std::exp(-c * c / 4.0);
+    const double m2_kept = truncatedSecondMomentFraction(c * c / 4.0);
     // Per sample, what its coupled neighbours contribute independently of the candidate t:
     // squared distance, tangent offset, area, pair factor. Computed once for every candidate
     // (the ladder's and each refinement step's), not once per call below: reading the neighbours'
     // columns is a cache miss per neighbour on a random-order cloud, and the sheet test is not
     // free. Sample s owns the slice [near_begin[s], near_begin[s] + coupled_count[s]) of flat
     // arrays sized by its neighbours (~600 per sample at the widest rung, ~60 MB for 2,000
-    // samples): single large allocations, so their memory goes back to the system afterwards.
-    std::vector<std::size_t> near_begin(static_cast<std::size_t>(samples) + 1, 0);
-    for (Eigen::Index s = 0; s < samples; ++s)
-      near_begin[s + 1] = near_begin[s] + near[static_cast<std::size_t>(s)].size();
-    std::vector<int> coupled_count(static_cast<std::size_t>(samples), -1); // -1: non-finite sample
-    std::vector<double> all_d2(near_begin[samples]), all_area(near_begin[samples]), all_factor(near_begin[samples]);
-    std::vector<Eigen::Vector3d> all_dt(near_begin[samples]);
-#pragma omp parallel for num_threads(detail::resolveThreads(0)) schedule(dynamic, 16)
-    for (Eigen::Index s = 0; s < samples; ++s) {
-      const Eigen::Index i = sample_index[static_cast<std::size_t>(s)];
-      if (!points.col(i).allFinite())
-        continue;
-      const Eigen::Vector3d n = normals.col(i);
-      const Eigen::Matrix3d tangent = Eigen::Matrix3d::Identity() - n * n.transpose();
-      const detail::SheetTest coupled{points, normals, sheet_noise,
-                                      options.coupling == SheetCoupling::kNormalConsistent};
-      std::size_t out = near_begin[s];
-      for (const int j : near[static_cast<std::size_t>(s)]) {
-        const Eigen::Vector3d d = points.col(j) - points.col(i);
-        const double d2 = d.squaredNorm();
-        if (!coupled(i, j, d2))
-          continue;
-        all_d2[out] = d2;
-        all_area[out] = areas(j);
-        all_factor[out] = pairFactor(i, j);
-        all_dt[out] = tangent * d;
-        ++out;
+    // samples; proportionally more where an aliasing step reaches further): single large
+    // allocations, so their memory goes back to the system afterwards.
+    std::vector<std::size_t> near_begin;
+    std::vector<int> coupled_count; // -1: non-finite sample
+    std::vector<double> all_d2, all_area, all_factor;
+    std::vector<Eigen::Vector3d> all_dt;
+    double collected_factor = 0.0; // candidates up to this factor are measured on every neighbour
+    auto collect = [&](double widest) {
+      std::vector<double> sample_reach(static_cast<std::size_t>(samples));
+      for (Eigen::Index s = 0; s < samples; ++s) {
+        const Eigen::Index i = sample_index[static_cast<std::size_t>(s)];
+        const double rho = local ? 0.5 * (heat_time_scale(i) + rho_max) : 1.0;
+        sample_reach[static_cast<std::size_t>(s)] = c * std::sqrt(widest * h2 * rho) * (1.0 + 1e-6) + 1e-6 * spacing;
       }
-      coupled_count[static_cast<std::size_t>(s)] = static_cast<int>(out - near_begin[s]);
-    }
-    std::vector<std::vector<int>>().swap(near);
-    // 90th percentile over the samples of the moment error of each candidate factor (t = f h^2),
-    // measured with the kernel truncated at c sqrt(t).
-    // Share of the voting samples whose moment error exceeds kUnresolvedMomentError, per candidate
-    // of the last momentErrors() call.
-    std::vector<double> unresolved_share;
-    auto momentErrors = [&](const std::vector<double>& candidates) {
+      std::vector<std::vector<int>> near =
+          detail::pointsNearQueries(points, sample_index, sample_reach, static_cast<int>(detail::resolveThreads(0)));
+      near_begin.assign(static_cast<std::size_t>(samples) + 1, 0);
+      for (Eigen::Index s = 0; s < samples; ++s)
+        near_begin[s + 1] = near_begin[s] + near[static_cast<std::size_t>(s)].size();
+      coupled_count.assign(static_cast<std::size_t>(samples), -1);
+      // Released before the resize, so a wider collection never holds two sets of arrays.
+      std::vector<double>().swap(all_d2);
+      std::vector<double>().swap(all_area);
+      std::vector<double>().swap(all_factor);
+      std::vector<Eigen::Vector3d>().swap(all_dt);
+      all_d2.resize(near_begin[samples]);
+      all_area.resize(near_begin[samples]);
+      all_factor.resize(near_begin[samples]);
+      all_dt.resize(near_begin[samples]);
+#pragma omp parallel for num_threads(detail::resolveThreads(0)) schedule(dynamic, 16)
+      for (Eigen::Index s = 0; s < samples; ++s) {
+        const Eigen::Index i = sample_index[static_cast<std::size_t>(s)];
+        if (!points.col(i).allFinite())
+          continue;
+        const Eigen::Vector3d n = normals.col(i);
+        const Eigen::Matrix3d tangent = Eigen::Matrix3d::Identity() - n * n.transpose();
+        const detail::SheetTest coupled{points, normals, sheet_noise,
+                                        options.coupling == SheetCoupling::kNormalConsistent};
+        std::size_t out = near_begin[s];
+        for (const int j : near[static_cast<std::size_t>(s)]) {
+          const Eigen::Vector3d d = points.col(j) - points.col(i);
+          const double d2 = d.squaredNorm();
+          if (!coupled(i, j, d2))
+            continue;
+          all_d2[out] = d2;
+          all_area[out] = areas(j);
+          all_factor[out] = pairFactor(i, j);
+          all_dt[out] = tangent * d;
+          ++out;
+        }
+        coupled_count[static_cast<std::size_t>(s)] = static_cast<int>(out - near_begin[s]);
+      }
+      collected_factor = widest;
+    };
+    collect(*std::max_element(factors.begin(), factors.end()));
+    // Per candidate factor (t = f h^2), measured with the kernel truncated at c sqrt(t): the 90th
+    // percentile over the samples of the moment error, the share of them above
+    // kUnresolvedMomentError, and the median signed error of the second moment's trace.
+    struct CandidateMoments
+    {
+      double error = std::numeric_limits<double>::infinity(); // no sample votes: infinite
+      double unresolved_share = 0.0;
+      double trace_error = std::numeric_limits<double>::quiet_NaN(); // no sample votes: NaN
+    };
+    auto measure = [&](const std::vector<double>& candidates) {
       const std::size_t count = candidates.size();
       // NaN marks a sample whose kernel is cut by a boundary at that t, or a non-finite sample
       // (neither votes, see below).
-      std::vector<std::vector<double>> errors(
-          count, std::vector<double>(samples, std::numeric_limits<double>::quiet_NaN()));
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      std::vector<std::vector<double>> errors(count, std::vector<double>(samples, nan));
+      std::vector<std::vector<double>> trace_errors(count, std::vector<double>(samples, nan));
 #pragma omp parallel for num_threads(detail::resolveThreads(0)) schedule(dynamic, 16)
       for (Eigen::Index s = 0; s < samples; ++s) {
         const Eigen::Index i = sample_index[static_cast<std::size_t>(s)];
@@ -408,30 +431,41 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
           const double anisotropy = (e(2) - e(1)) / std::max(e(2) + e(1), std::numeric_limits<double>::min());
           // A kernel cut by a boundary has its centroid displaced by ~1.1 sqrt(t) (half-plane);
           // no t fixes such a point, so it does not vote. Interior quadrature noise stays far below.
-          const bool cut_by_boundary = m1.norm() > 0.3 * std::sqrt(t) * m0;
-          errors[k][static_cast<std::size_t>(s)] = cut_by_boundary
-                                                       ? std::numeric_limits<double>::quiet_NaN()
-                                                       : std::max(std::abs(m0 / m0_expected - 1.0), anisotropy);
+          if (m1.norm() > 0.3 * std::sqrt(t) * m0)
+            continue;
+          errors[k][static_cast<std::size_t>(s)] = std::max(std::abs(m0 / m0_expected - 1.0), anisotropy);
+          // The continuous kernel's tangent second moment is 4 t (times the share the cutoff keeps).
+          trace_errors[k][static_cast<std::size_t>(s)] = m2.trace() / (4.0 * t * m2_kept) - 1.0;
         }
       }
-      std::vector<double> result(count);
-      unresolved_share.assign(count, 0.0);
+      std::vector<CandidateMoments> result(count);
       for (std::size_t k = 0; k < count; ++k) {
-        std::vector<double> voting;
+        std::vector<double> voting, voting_trace;
         voting.reserve(errors[k].size());
+        voting_trace.reserve(errors[k].size());
         std::size_t unresolved = 0;
-        for (double e : errors[k])
-          if (!std::isnan(e)) {
-            voting.push_back(e);
-            unresolved += e > kUnresolvedMomentError ? 1 : 0;
+        for (std::size_t s = 0; s < errors[k].size(); ++s)
+          if (!std::isnan(errors[k][s])) {
+            voting.push_back(errors[k][s]);
+            if (std::isfinite(trace_errors[k][s])) // NaN where a direct caller's normal or area is
+              voting_trace.push_back(trace_errors[k][s]);
+            unresolved += errors[k][s] > kUnresolvedMomentError ? 1 : 0;
           }
-        result[k] = voting.empty() ? std::numeric_limits<double>::infinity() : percentile(voting, 0.9);
-        unresolved_share[k] = voting.empty() ? 0.0 : static_cast<double>(unresolved) / voting.size();
+        if (voting.empty())
+          continue;
+        result[k].error = percentile(voting, 0.9);
+        result[k].unresolved_share = static_cast<double>(unresolved) / voting.size();
+        if (!voting_trace.empty())
+          result[k].trace_error = median(voting_trace);
       }
       return result;
     };
-    std::vector<double> moment_error = momentErrors(factors);
-    std::vector<double> ladder_unresolved = unresolved_share;
+    std::vector<CandidateMoments> measured = measure(factors);
+    std::vector<double> moment_error(ladder), trace_error(ladder);
+    for (int k = 0; k < ladder; ++k) {
+      moment_error[k] = measured[k].error;
+      trace_error[k] = measured[k].trace_error;
+    }
     // First candidate within tolerance; if none is, the one with the smallest error (on strongly
     // curved or noisy clouds the error can grow with t, so the widest kernel is not the safest).
     int chosen = 0;
@@ -447,8 +481,14 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
         chosen = k;
       }
     }
-    double chosen_factor = factors[chosen], chosen_error = moment_error[chosen];
-    double chosen_unresolved = ladder_unresolved[chosen];
+    double chosen_factor = factors[chosen];
+    CandidateMoments at_chosen = measured[chosen];
+    auto record = [&](double f, const CandidateMoments& m) {
+      factors.push_back(f);
+      measured.push_back(m);
+      moment_error.push_back(m.error);
+      trace_error.push_back(m.trace_error);
+    };
     // Between a failing rung and the first passing one, a smaller passing t is sought by regula
     // falsi on log(error) against log(t), until a step passes (the error falls as a power of t on
     // irregular clouds, ~t^-1.3 on random ones): the rule's answer should not depend on the
@@ -457,30 +497,74 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     if (converged && chosen > 0 && options.refinement_steps > 0) {
       double lo = factors[chosen - 1], lo_error = moment_error[chosen - 1];
       for (int step = 0; step < options.refinement_steps; ++step) {
-        if (!(lo_error > options.moment_tolerance) || !(chosen_error > 0.0) || !std::isfinite(lo_error))
+        if (!(lo_error > options.moment_tolerance) || !(at_chosen.error > 0.0) || !std::isfinite(lo_error))
           break;
-        const double slope = std::log(chosen_error / lo_error) / std::log(chosen_factor / lo);
+        const double slope = std::log(at_chosen.error / lo_error) / std::log(chosen_factor / lo);
         if (!(slope < 0.0))
           break;
         // Aimed a little inside the tolerance: the 90th percentile of 2,000 samples is itself
         // uncertain by ~1 %, and a step aimed at the tolerance itself fails half the time.
         double f = lo * std::pow(kRefinementTarget * options.moment_tolerance / lo_error, 1.0 / slope);
         f = std::min(std::max(f, lo), chosen_factor);
-        const double e = momentErrors({f})[0];
-        factors.push_back(f);
-        moment_error.push_back(e);
-        if (e <= options.moment_tolerance) {
+        const CandidateMoments m = measure({f})[0];
+        record(f, m);
+        if (m.error <= options.moment_tolerance) {
           chosen_factor = f;
-          chosen_error = e;
-          chosen_unresolved = unresolved_share[0];
+          at_chosen = m;
           break;
         }
         else {
           lo = f;
-          lo_error = e;
+          lo_error = m.error;
         }
       }
     }
+    // Directional aliasing (see kAliasingTolerance): while the kernel's second moment comes
+    // markedly closer to its continuous value one ladder step up, the sampling is too coarse along
+    // some direction for this t, and t goes up that step, provided the moment test does not get
+    // worse there.
+    int aliasing_steps = 0;
+    bool aliasing_unresolved = false;
+    if (options.raise_heat_time_for_aliasing) {
+      // A step needs a deficit larger than the tolerance to begin with (aliasing across lines on
+      // which the points lie takes from the second moment; noise adds to it, and can shrink with t
+      // as well): clouds without one are not probed at all (a probe beyond the collected reach
+      // costs a wider collection).
+      while (at_chosen.trace_error < -kAliasingTolerance) {
+        double next = chosen_factor * std::sqrt(2.0);
+        if (next > kLargestAliasingFactor * (1.0 + 1e-12)) {
+          // The next step is not measured: say so where the last one was still taken for aliasing.
+          aliasing_unresolved = aliasing_steps > 0;
+          break;
+        }
+        // One step above a rung is the next rung, already measured (the usual case).
+        const auto known = std::find_if(factors.begin(), factors.end(),
+                                        [&](double f) { return std::abs(f - next) <= 1e-12 * next; });
+        CandidateMoments m;
+        if (known != factors.end()) {
+          next = *known;
+          m = measured[static_cast<std::size_t>(known - factors.begin())];
+        }
+        else {
+          // Collected out to exactly this step: a cloud that takes it is aliased and rare, one
+          // that stops here pays no more than it must.
+          if (next > collected_factor * (1.0 + 1e-12))
+            collect(next);
+          m = measure({next})[0];
+          record(next, m);
+        }
+        // Taken where the deficit shrinks by more than the tolerance and the moment test stays
+        // within its tolerance there (or at least gets no worse). A NaN (no sample votes) stops.
+        if (!(std::abs(at_chosen.trace_error) - std::abs(m.trace_error) > kAliasingTolerance) ||
+            !(m.error <= std::max(options.moment_tolerance, at_chosen.error)))
+          break;
+        chosen_factor = next;
+        at_chosen = m;
+        ++aliasing_steps;
+      }
+      converged = converged || at_chosen.error <= options.moment_tolerance;
+    }
+    const double chosen_error = at_chosen.error;
     parameters.t = chosen_factor * h2;
     // Cutoff: the smallest c' <= c whose truncated tail of the kernel's second moment,
     // (1 + u) e^-u with u = c'^2 / 4, is within `cutoff_error_share` of the moment error the
@@ -508,7 +592,10 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       selection->chosen_error = chosen_error;
       selection->cutoff_factor = std::min(c, cut);
       selection->converged = converged;
-      selection->unresolved_share = chosen_unresolved;
+      selection->unresolved_share = at_chosen.unresolved_share;
+      selection->trace_error = trace_error;
+      selection->aliasing_steps = aliasing_steps;
+      selection->aliasing_unresolved = aliasing_unresolved;
     }
     break;
   }

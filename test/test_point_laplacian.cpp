@@ -8,12 +8,16 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <functional>
 #include <limits>
 #include <numeric>
 #include <random>
+#include <string>
+#include <utility>
+#include <vector>
 
 using namespace pcl_pbmh;
 using namespace pcl_pbmh::test;
@@ -297,7 +301,9 @@ TEST(PointLaplacian, AutomaticRuleRefinesTheHeatTimeAndNarrowsTheCutoffToTheSamp
   const LaplaceOperator q = defaultOperator(positions(makeSphere(4000, Sampling::kFibonacci)), &quasi);
   EXPECT_EQ(quasi.getHeatTimeSelection().cutoff_factor, 7.0);
   EXPECT_NEAR(q.parameters.delta, 7.0 * std::sqrt(q.parameters.t), 1e-12 * q.parameters.delta);
-  EXPECT_EQ(quasi.getHeatTimeSelection().factors.size(), 5u) << "the first rung passes: nothing to refine";
+  // The first rung passes: nothing to refine, and the aliasing check's step up is the next rung.
+  EXPECT_EQ(quasi.getHeatTimeSelection().factors.size(), 5u);
+  EXPECT_EQ(quasi.getHeatTimeSelection().aliasing_steps, 0);
 
   const HeatKernelOptions defaults;
   for (const std::uint64_t seed : {1u, 3u}) {
@@ -342,6 +348,145 @@ TEST(PointLaplacian, AutomaticRuleRefinesTheHeatTimeAndNarrowsTheCutoffToTheSamp
     for (int i = 1; i < 16; ++i)
       EXPECT_NEAR(lr(i), lw(i), 5e-4 * lw(i)) << "seed " << seed << ", i = " << i;
   }
+}
+
+namespace {
+
+// A unit sphere scanned on `rings` rings of constant latitude, `denser` times denser along each
+// ring than between rings, with exact normals (a turntable or scan-line scan); each ring starts
+// at its own phase (golden-ratio steps), as independent scan lines do.
+pcl::PointCloud<pcl::PointNormal>::Ptr
+scanLineSphere(int rings, double denser)
+{
+  pcl::PointCloud<pcl::PointNormal>::Ptr cloud(new pcl::PointCloud<pcl::PointNormal>);
+  const double ring_spacing = M_PI / rings, along = ring_spacing / denser;
+  for (int k = 0; k < rings; ++k) {
+    const double theta = (k + 0.5) * ring_spacing;
+    const int m = std::max(3, static_cast<int>(std::lround(2.0 * M_PI * std::sin(theta) / along)));
+    const double phase = std::fmod(0.6180339887498949 * k, 1.0);
+    for (int q = 0; q < m; ++q) {
+      const double phi = 2.0 * M_PI * (q + phase) / m;
+      pcl::PointNormal p;
+      p.x = p.normal_x = static_cast<float>(std::sin(theta) * std::cos(phi));
+      p.y = p.normal_y = static_cast<float>(std::sin(theta) * std::sin(phi));
+      p.z = p.normal_z = static_cast<float>(std::cos(theta));
+      cloud->push_back(p);
+    }
+  }
+  return cloud;
+}
+
+LaplaceOperator
+operatorWithInputNormals(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, const HeatKernelOptions& options,
+                         HeatTimeSelection& selection)
+{
+  PointLaplacian<pcl::PointNormal, pcl::PointNormal> laplacian;
+  laplacian.setInputCloud(cloud);
+  laplacian.setInputNormals(cloud);
+  laplacian.setHeatKernelOptions(options);
+  LaplaceOperator op;
+  EXPECT_TRUE(laplacian.compute(op)) << laplacian.getLastError();
+  selection = laplacian.getHeatTimeSelection();
+  return op;
+}
+
+} // namespace
+
+// Scan lines 8x denser along than across (30 rings, 9,170 points): the moment test passes at
+// 1.28 h^2, where the kernel's second moment is 2.4 % short at the median (across the rings about
+// twice that) and lambda_1 (z, which varies across the rings only) came out 4.5 % low raw. The
+// aliasing check raises t one step, to 1.80 h^2 (-0.77 %): lambda_1 -0.65 % raw, the other two
+// modes of band 1 -0.04 % (measured 2026-12-24). Without the check the premise is confirmed.
+TEST(PointLaplacian, ScanLinesRaiseTheHeatTimeUntilTheSecondMomentIsResolved)
+{
+  const auto cloud = scanLineSphere(30, 8.0);
+  HeatTimeSelection raised, kept;
+  HeatKernelOptions no_check;
+  no_check.raise_heat_time_for_aliasing = false;
+  const LaplaceOperator r = operatorWithInputNormals(cloud, HeatKernelOptions(), raised);
+  const LaplaceOperator k = operatorWithInputNormals(cloud, no_check, kept);
+  EXPECT_GE(raised.aliasing_steps, 1);
+  EXPECT_FALSE(raised.aliasing_unresolved);
+  EXPECT_EQ(kept.aliasing_steps, 0);
+  EXPECT_NEAR(raised.chosen_factor, kept.chosen_factor * std::pow(std::sqrt(2.0), raised.aliasing_steps),
+              1e-12 * raised.chosen_factor);
+  ASSERT_EQ(raised.trace_error.size(), raised.factors.size());
+  auto traceErrorAt = [&](double factor) {
+    const auto at = std::find(raised.factors.begin(), raised.factors.end(), factor);
+    EXPECT_NE(at, raised.factors.end()) << factor;
+    return at == raised.factors.end() ? 0.0 : raised.trace_error[at - raised.factors.begin()];
+  };
+  EXPECT_LT(traceErrorAt(kept.chosen_factor), -0.015); // the moment test's t: short across the rings
+  EXPECT_GT(traceErrorAt(raised.chosen_factor), -0.01);
+  const Eigen::VectorXd lr = smallestEigenvalues(r, 4), lk = smallestEigenvalues(k, 4);
+  EXPECT_LT(lk(1), 2.0 * (1.0 - 0.03)) << "premise: without the check lambda_1 is low by several percent";
+  EXPECT_NEAR(lr(1), 2.0, 2.0 * 0.012);
+  EXPECT_NEAR(lr(2), 2.0, 2.0 * 0.005);
+  EXPECT_NEAR(lr(3), 2.0, 2.0 * 0.005);
+}
+
+// The aliasing check leaves every cloud without a coarse direction alone: random, blue-noise,
+// Fibonacci, noisy (a positive second-moment error, which a deficit-only rule ignores) and curved
+// ones (negative, growing with t), a grid on a square, and a scan-line cloud only 4x denser along,
+// which the moment test already resolves.
+TEST(PointLaplacian, TheAliasingCheckLeavesCloudsWithoutACoarseDirectionAlone)
+{
+  const std::vector<std::pair<std::string, Cloud::Ptr>> clouds = {
+      {"random sphere", positions(makeSphere(4000, Sampling::kRandom, 2))},
+      {"blue-noise sphere", positions(makeSphere(4000, Sampling::kBlueNoise, 2))},
+      {"Fibonacci sphere", positions(makeSphere(4000, Sampling::kFibonacci))},
+      {"noisy sphere", positions(makeNoisySphere(4000, 0.02))},
+      {"very noisy sphere", positions(makeNoisySphere(4000, 0.05))},
+      {"random thin torus", positions(makeTorus(6000, Sampling::kRandom, 1, 1.0, 0.1))},
+      {"square", positions(makeSquare(61))},
+  };
+  HeatKernelOptions no_check;
+  no_check.raise_heat_time_for_aliasing = false;
+  for (const auto& [name, cloud] : clouds) {
+    PointLaplacian<pcl::PointXYZ> laplacian, unchecked;
+    unchecked.setHeatKernelOptions(no_check);
+    const LaplaceOperator op = defaultOperator(cloud, &laplacian), without = defaultOperator(cloud, &unchecked);
+    EXPECT_EQ(laplacian.getHeatTimeSelection().aliasing_steps, 0) << name;
+    // Bitwise the parameters the moment test alone gives.
+    EXPECT_EQ(op.parameters.t, without.parameters.t) << name;
+    EXPECT_EQ(op.parameters.delta, without.parameters.delta) << name;
+    EXPECT_EQ(op.parameters.cutoff_correction, without.parameters.cutoff_correction) << name;
+  }
+  HeatTimeSelection selection;
+  operatorWithInputNormals(scanLineSphere(30, 4.0), HeatKernelOptions(), selection);
+  EXPECT_EQ(selection.aliasing_steps, 0) << "scan lines 4x denser along";
+}
+
+// Scan lines 20x denser along (30 rings): the moment test passes only at ~3.2 h^2, and the step
+// up goes beyond the ladder's widest rung (4 h^2), so the samples' neighbours are collected again,
+// wider. 60x denser (12 rings): no rung passes the moment test, and the steps reach the largest
+// factor still aliased, which the selection says.
+TEST(PointLaplacian, AliasingStepsReachBeyondTheLadderAndSayWhenTheyStopShort)
+{
+  HeatTimeSelection raised, kept;
+  HeatKernelOptions no_check;
+  no_check.raise_heat_time_for_aliasing = false;
+  const auto rings20 = scanLineSphere(30, 20.0);
+  const LaplaceOperator r = operatorWithInputNormals(rings20, HeatKernelOptions(), raised);
+  operatorWithInputNormals(rings20, no_check, kept);
+  EXPECT_GT(kept.chosen_factor, 2.83);
+  EXPECT_LT(kept.chosen_factor, 4.0);
+  EXPECT_GT(raised.chosen_factor, 4.0);
+  EXPECT_GE(raised.aliasing_steps, 1);
+  EXPECT_FALSE(raised.aliasing_unresolved);
+  EXPECT_TRUE(raised.converged);
+  EXPECT_DOUBLE_EQ(r.parameters.t, raised.chosen_factor * r.parameters.spacing * r.parameters.spacing);
+  ASSERT_EQ(raised.trace_error.size(), raised.factors.size());
+  for (std::size_t k = 0; k < raised.factors.size(); ++k)
+    if (raised.factors[k] == raised.chosen_factor)
+      EXPECT_GT(raised.trace_error[k], -0.01);
+
+  HeatTimeSelection coarse;
+  operatorWithInputNormals(scanLineSphere(12, 60.0), HeatKernelOptions(), coarse);
+  EXPECT_TRUE(coarse.aliasing_unresolved);
+  EXPECT_GE(coarse.aliasing_steps, 1);
+  EXPECT_LE(coarse.chosen_factor, kLargestAliasingFactor * (1.0 + 1e-12));
+  EXPECT_GT(coarse.chosen_factor * std::sqrt(2.0), kLargestAliasingFactor);
 }
 
 TEST(PointLaplacian, NonFinitePointsGetNoRow)

@@ -690,6 +690,27 @@ TEST_F(HarmonicsTools, ReestimatedInputNormalsAreCounted)
   EXPECT_NE(out_.find("normals from the input\n"), std::string::npos) << out_;
 }
 
+// A cylinder scanned in rings (600 around x 61 along, 6.4x denser around than along): the moment
+// test's t (1.01 h^2) leaves the kernel's second moment 2 % short, and lambda_1 (along the axis)
+// 8.8 % low; the tools say that t was raised, and the laplacian tool lists what the rule measured.
+// The Fibonacci sphere has no coarse direction: no such line.
+TEST_F(HarmonicsTools, RaisedHeatTimeForScanLinesIsReported)
+{
+  writeShape("rings.pcd", pcl_pbmh::makeCylinder(600, 61), true);
+  writeShape("sphere.pcd", pcl_pbmh::makeSphere(2000, pcl_pbmh::Sampling::kFibonacci), true);
+  ASSERT_EQ(run("pcl_pbmh_laplacian", q("rings.pcd")), 0) << err_;
+  EXPECT_NE(out_.find("heat time raised for directional aliasing"), std::string::npos) << out_;
+  EXPECT_NE(out_.find("heat time candidates (t / h^2: moment error 90 %, median second-moment error): 1: "),
+            std::string::npos)
+      << out_;
+  ASSERT_EQ(run("pcl_pbmh_harmonics", q("rings.pcd") + " " + q("o.pcd") + " -n 3"), 0) << err_;
+  EXPECT_NE(out_.find("heat time raised for directional aliasing"), std::string::npos) << out_;
+  ASSERT_EQ(run("pcl_pbmh_laplacian", q("sphere.pcd")), 0) << err_;
+  EXPECT_EQ(out_.find("directional aliasing"), std::string::npos) << out_;
+  ASSERT_EQ(run("pcl_pbmh_laplacian", q("rings.pcd") + " -t_factor 1"), 0) << err_;
+  EXPECT_EQ(out_.find("heat time candidates"), std::string::npos) << "only the automatic rule measures candidates";
+}
+
 TEST_F(HarmonicsTools, SparseCloudsWarnThatTheKernelWidthMatters)
 {
   // 300 random points on the unit sphere: lambda_1 = 1.89 raw and 2.39 extrapolated against the

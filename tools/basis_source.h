@@ -120,13 +120,15 @@ warnIfKernelWidthMatters(const HarmonicBasis& basis, bool quiet)
   const double change = extrapolated / raw - 1.0;
   if (!(std::abs(change) > kKernelWidthWarning))
     return;
-  // The automatic rule never takes t above 4 h^2 (its largest candidate): a wider kernel is the
-  // user's explicit -t or -t_factor, and then it is the kernel, not the sampling, to change.
+  // A kernel wider than the automatic rule's ladder (4 h^2) that the user chose (-t, -t_factor)
+  // is the kernel's fault, not the sampling's. The automatic rule itself goes above 4 h^2 only
+  // for scan lines (HeatTimeSelection::aliasing_steps), where a smaller t would bring the
+  // aliasing back: there the sampling is the cause.
   const double h = basis.parameters.spacing, t_over_h2 = h > 0.0 ? basis.parameters.t / (h * h) : 0.0;
   char cause[160];
-  if (t_over_h2 > 4.0)
+  if (t_over_h2 > 4.0 && basis.parameters.rule != ParameterRule::kAutomatic)
     std::snprintf(cause, sizeof(cause),
-                  "the kernel is wide for the sampling (t = %.3g h^2, the automatic rule stays within 4 h^2), "
+                  "the kernel is wide for the sampling (t = %.3g h^2, the automatic rule's ladder ends at 4 h^2), "
                   "expect errors of that size (a smaller t helps)",
                   t_over_h2);
   else

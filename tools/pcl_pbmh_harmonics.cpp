@@ -302,14 +302,17 @@ main(int argc, char** argv)
       print_info("nonzeros per row ");
       print_value("%.1f\n", static_cast<double>(op.stiffness.nonZeros()) / static_cast<double>(op.size()));
       printLocalHeatTime(op.heat_time_scale, selection);
+      printAliasingRaise(selection);
       const std::size_t invalid = invalidCellCount(status);
       if (invalid > 0)
         print_info("cells not valid (open, slim, uncertified, isolated) %zu\n", invalid);
       if (p.rule == ParameterRule::kAutomatic && !selection.converged)
         pcl::console::print_warn("Warning: the automatic heat time did not pass its moment test (irregular "
-                                 "sampling, or curvature on the kernel's scale); t = %.3g h^2, the candidate with the "
-                                 "smallest error, is used\n",
-                                 selection.chosen_factor);
+                                 "sampling, or curvature on the kernel's scale); t = %.3g h^2, %s, is used\n",
+                                 selection.chosen_factor,
+                                 selection.aliasing_steps > 0
+                                     ? "raised for directional aliasing from the candidate with the smallest error"
+                                     : "the candidate with the smallest error");
     }
     print_info("components ");
     print_value("%d\n", basis.component_count);

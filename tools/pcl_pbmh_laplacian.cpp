@@ -257,7 +257,9 @@ main(int argc, char** argv)
     printKernelParameters(p);
     print_info("\nnonzeros per row ");
     print_value("%.1f\n", static_cast<double>(op.stiffness.nonZeros()) / static_cast<double>(std::max<Eigen::Index>(N, 1)));
+    printHeatTimeCandidates(built.selection);
     printLocalHeatTime(op.heat_time_scale, built.selection);
+    printAliasingRaise(built.selection);
     const CurvatureResolution& curvature = built.curvature;
     if (curvature.samples > 0) {
       print_info("sqrt(t) x curvature: median ");

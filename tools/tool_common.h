@@ -2412,5 +2412,50 @@ printLocalHeatTime(const Eigen::VectorXd& heat_time_scale, const HeatTimeSelecti
   pcl::console::print_info("\n");
 }
 
+/** \brief "heat time candidates (...): f error second-moment, ..." and a newline: every t / h^2 the
+ *  automatic rule measured (ladder, refinement and aliasing steps, in that order) with the 90th
+ *  percentile of its moment error and its median second-moment error; nothing for the other rules. */
+inline void
+printHeatTimeCandidates(const HeatTimeSelection& selection)
+{
+  if (selection.factors.empty() || selection.factors.size() != selection.moment_error.size() ||
+      selection.factors.size() != selection.trace_error.size())
+    return;
+  pcl::console::print_info("heat time candidates (t / h^2: moment error 90 %%, median second-moment error):");
+  for (std::size_t k = 0; k < selection.factors.size(); ++k)
+    pcl::console::print_info("%s %.3g: %.3g, %+.2f %%", k == 0 ? "" : ";", selection.factors[k],
+                             selection.moment_error[k], 100.0 * selection.trace_error[k]);
+  pcl::console::print_info("\n");
+}
+
+/** \brief "heat time raised for directional aliasing: ..." and a newline, if the automatic rule
+ *  raised t above the moment test's choice (HeatTimeSelection::aliasing_steps > 0): the two t and
+ *  their median second-moment errors, and a warning if the largest step was reached still
+ *  aliased; nothing otherwise. */
+inline void
+printAliasingRaise(const HeatTimeSelection& selection)
+{
+  if (selection.aliasing_steps <= 0 || selection.factors.size() != selection.trace_error.size())
+    return;
+  // Second-moment error at a factor the rule measured (NaN if it did not).
+  auto traceErrorAt = [&](double factor) {
+    for (std::size_t k = 0; k < selection.factors.size(); ++k)
+      if (std::abs(selection.factors[k] - factor) <= 1e-9 * factor)
+        return selection.trace_error[k];
+    return std::numeric_limits<double>::quiet_NaN();
+  };
+  const double first_factor = selection.chosen_factor / std::pow(std::sqrt(2.0), selection.aliasing_steps);
+  const double chosen_error = traceErrorAt(selection.chosen_factor);
+  pcl::console::print_info("heat time raised for directional aliasing (sampling much coarser across one "
+                           "direction): t = %.3g h^2 -> %.3g h^2, median second-moment error %.2f %% -> %.2f %%\n",
+                           first_factor, selection.chosen_factor, 100.0 * traceErrorAt(first_factor),
+                           100.0 * chosen_error);
+  if (selection.aliasing_unresolved)
+    pcl::console::print_warn("Warning: the sampling is still aliased at the largest heat time tried (%.3g h^2, "
+                             "median second-moment error %.1f %%); eigenvalues may be several percent low (a "
+                             "larger -t_factor resolves it)\n",
+                             selection.chosen_factor, 100.0 * chosen_error);
+}
+
 } // namespace tools
 } // namespace pcl_pbmh

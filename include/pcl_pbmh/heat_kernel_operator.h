@@ -69,7 +69,8 @@ struct HeatKernelOptions
   /// quasi-uniform spheres t = 0.5 h^2 passes the moment test too and gives the same eigenvalues,
   /// but eigenvectors twice as rough (E_inf 0.00079 vs 0.00024 at 1,000 Fibonacci points, 0.00045
   /// vs 0.00012 at 4,000) and a 1.5e-3 instead of 4e-4 error on the paper's cylinder. Above 4 h^2
-  /// the operator gets too dense for million-point clouds; when no candidate passes, the one with
+  /// the operator gets too dense for million-point clouds (only the aliasing steps of scan-line
+  /// clouds go there, see raise_heat_time_for_aliasing); when no candidate passes, the one with
   /// the smallest error is used and HeatTimeSelection::converged is false.
   double moment_tolerance = 0.025;
   /// Automatic rule: at most this many regula-falsi steps (log error against log t, aimed at 0.97
@@ -109,6 +110,23 @@ struct HeatKernelOptions
   /// Acted on by PointLaplacian (and so ManifoldHarmonics and the tools); a direct caller of
   /// selectHeatKernelParameters() gets HeatTimeSelection::unresolved_share and decides itself.
   bool local_heat_time_where_unresolved = true;
+  /// Automatic rule: after the moment test, raise t by sqrt(2) while the median error of the
+  /// kernel's tangent second moment (HeatTimeSelection::trace_error) is a deficit that shrinks by
+  /// more than kAliasingTolerance in that step, and the moment test's error there stays within its
+  /// tolerance (or gets no worse), up to kLargestAliasingFactor h^2 (nonzeros grow with t: rings
+  /// 8x denser along than across went from 150 to 266 per row). The moment test measures
+  /// the kernel's mass and the shape of its second moment; on a lattice much finer along one
+  /// direction than across (scan lines, rings of a turntable scan) the second moment across the
+  /// lines falls short by the same amount at every point, which that test's 90th percentile
+  /// tolerance (set for the random errors of irregular clouds, which average out in the
+  /// eigenvalues) lets through, and which enters every eigenvalue at first order: rings 8x denser
+  /// along than across had lambda_1 4.4 % low raw and 8.8 % low extrapolated (docs/OPERATOR.md,
+  /// "Directional aliasing"). Aliasing falls off exponentially in t, while curvature makes the
+  /// deficit grow with t and noise makes the error positive, so such clouds keep their t; random
+  /// clouds keep theirs because the moment test already gives them t >= 2.7 h^2, where their
+  /// deficit no longer shrinks (at smaller t it does: the test is not meant to separate them
+  /// there). Set false to keep the moment test's t.
+  bool raise_heat_time_for_aliasing = true;
   /// Number of nearest points (self included) whose mean cell area sets rho_i. 64 points cover a
   /// radius of ~4.5 local spacings (about the kernel's reach at t = h^2) and average the cell-area
   /// noise of an irregular cloud down to ~7 %; 16 followed a density jump more closely but was noisier.
@@ -118,7 +136,7 @@ struct HeatKernelOptions
 /** \brief Record of how the automatic rule decided (one entry per candidate tried). */
 struct HeatTimeSelection
 {
-  std::vector<double> factors;      ///< candidate c (t = c h^2): the ladder, then refinement steps
+  std::vector<double> factors;      ///< candidate c (t = c h^2): the ladder, refinement steps, then aliasing probes (the last one may be the step not taken)
   std::vector<double> moment_error; ///< 90th percentile over the samples of the moment error at c
   double chosen_factor = 0.0;
   double chosen_error = 0.0;  ///< moment error at chosen_factor
@@ -135,7 +153,33 @@ struct HeatTimeSelection
   /// fields then describe the selection with the local heat time, and this the one t's share.
   bool switched_to_local_heat_time = false;
   double one_t_unresolved_share = 0.0;
+  /// Per entry of `factors`: median over the samples of the signed relative error of the kernel's
+  /// tangent second moment, tr(sum_j A_j G_t(p_i, p_j) d_t d_t^T) / (4 t) - 1 (continuous value 4 t,
+  /// times the share the cutoff keeps). Negative where the sampling is too coarse for t along some
+  /// direction (falls off exponentially in t) or from curvature (about -2 t / R^2 on a sphere of
+  /// radius R, growing with t); noise makes it positive.
+  std::vector<double> trace_error;
+  /// Number of sqrt(2) steps by which the rule raised t above the moment test's choice for
+  /// directional aliasing (HeatKernelOptions::raise_heat_time_for_aliasing); 0 on clouds without.
+  int aliasing_steps = 0;
+  /// True if an aliasing step was taken and the next one would exceed kLargestAliasingFactor h^2:
+  /// the remaining aliasing was not measured and may still bias the eigenvalues.
+  bool aliasing_unresolved = false;
 };
+
+/** \brief Shrink of |HeatTimeSelection::trace_error| over one sqrt(2) step of t above which that
+ *  step is taken for directional aliasing: 0.2 % of the second moment. At the t the moment test
+ *  gives them, uniformly random clouds' median error does not shrink (20,000 points on a sphere:
+ *  -0.53 % at 2.83 h^2, -0.58 % at 4; what is left of it after curvature's -2 t / R^2 shrinks by
+ *  ~0.1 %), and quasi-uniform, noisy and curved ones' does not either; rings 8x denser along than
+ *  across shrank by 1.7 % at the moment test's t (1.27 h^2) and by less than 0.2 % one step later.
+ *  What the rule leaves is then of the order of this tolerance in the median, about twice that
+ *  across the lines, and the extrapolated eigenvalues double it again (rings 8x: lambda_1 -0.6 %
+ *  raw, -1.1 % extrapolated). */
+constexpr double kAliasingTolerance = 0.002;
+/** \brief Largest t / h^2 the aliasing steps reach (8: ~1,200 nonzeros per row at the full
+ *  cutoff). Rings 20x denser along than across needed ~5.7. */
+constexpr double kLargestAliasingFactor = 8.0;
 
 /** \brief A sample's moment error (max(|m0 - 1|, anisotropy of M2)) above which its kernel does
  *  not resolve its neighbourhood at all. The 90th percentiles the rule tests are 1e-4 to 0.025 on
