@@ -380,6 +380,40 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       collected_factor = widest;
     };
     collect(*std::max_element(factors.begin(), factors.end()));
+    // Local mean cell area at the samples over h^2, as estimateLocalHeatTimeScale() defines it
+    // for every point (the K nearest, ties at the K-th included, summed in sorted order), here
+    // over the coupled neighbours already collected (fewer than K where the sampling is sparser
+    // than ~10 h^2 per point: then all of them): 99th percentile over the median.
+    double sampled_density_ratio = std::numeric_limits<double>::quiet_NaN();
+    {
+      const std::size_t k = static_cast<std::size_t>(std::max(1, options.local_heat_time_neighbours));
+      std::vector<double> rho;
+      rho.reserve(static_cast<std::size_t>(samples));
+      std::vector<std::pair<double, double>> near; // (squared distance, area)
+      std::vector<double> chosen;
+      for (Eigen::Index s = 0; s < samples; ++s) {
+        const int pairs = coupled_count[static_cast<std::size_t>(s)];
+        if (pairs <= 0)
+          continue;
+        near.clear();
+        for (std::size_t q = near_begin[s]; q < near_begin[s] + static_cast<std::size_t>(pairs); ++q)
+          near.emplace_back(all_d2[q], all_area[q]);
+        const std::size_t kk = std::min(near.size(), k);
+        std::nth_element(near.begin(), near.begin() + (kk - 1), near.end());
+        const double limit = near[kk - 1].first;
+        chosen.clear();
+        for (const auto& q : near)
+          if (q.first <= limit)
+            chosen.push_back(q.second);
+        std::sort(chosen.begin(), chosen.end());
+        double sum = 0.0;
+        for (const double a : chosen)
+          sum += a;
+        rho.push_back(sum / static_cast<double>(chosen.size()) / h2);
+      }
+      if (!rho.empty())
+        sampled_density_ratio = percentile(rho, 0.99) / percentile(rho, 0.5);
+    }
     // Per candidate factor (t = f h^2), measured with the kernel truncated at c sqrt(t): the 90th
     // percentile over the samples of the moment error, the share of them above
     // kUnresolvedMomentError, and the median signed error of the second moment's trace.
@@ -593,6 +627,7 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       selection->cutoff_factor = std::min(c, cut);
       selection->converged = converged;
       selection->unresolved_share = at_chosen.unresolved_share;
+      selection->sampled_density_ratio = sampled_density_ratio;
       selection->trace_error = trace_error;
       selection->aliasing_steps = aliasing_steps;
       selection->aliasing_unresolved = aliasing_unresolved;

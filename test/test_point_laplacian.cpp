@@ -734,21 +734,75 @@ TEST(PointLaplacian, AnUnresolvedPartTurnsTheRuleToALocalHeatTime)
   EXPECT_EQ(n.heat_time_scale.size(), 0);
 }
 
+// Two Fibonacci unit spheres, 8,000 and 1,000 points, far apart: no sample is unresolved with one
+// t (the moment test passes at h^2), but the sparse sphere's band 1 came out 9 % low raw (18 %
+// extrapolated). The sampled density contrast (8) turns the rule to a local heat time by itself:
+// within 0.1 % (measured -0.05 % raw). Clouds of one density measure 1.0-1.32 and keep one t.
+TEST(PointLaplacian, ADensityContrastAloneTurnsTheRuleToALocalHeatTime)
+{
+  const Cloud::Ptr dense = positions(makeSphere(8000, Sampling::kFibonacci));
+  const Cloud::Ptr sparse = positions(makeSphere(1000, Sampling::kFibonacci));
+  Cloud::Ptr cloud(new Cloud(*dense));
+  for (const auto& p : sparse->points)
+    cloud->push_back(pcl::PointXYZ(p.x + 4.0f, p.y, p.z));
+  PointLaplacian<pcl::PointXYZ> automatic, one_t;
+  HeatKernelOptions keep_one_t;
+  keep_one_t.local_heat_time_where_unresolved = false;
+  one_t.setHeatKernelOptions(keep_one_t);
+  const LaplaceOperator a = defaultOperator(cloud, &automatic), o = defaultOperator(cloud, &one_t);
+  const HeatTimeSelection& switched = automatic.getHeatTimeSelection();
+  EXPECT_TRUE(switched.switched_to_local_heat_time);
+  EXPECT_EQ(switched.one_t_unresolved_share, 0.0); // the other evidence is absent
+  EXPECT_NEAR(switched.sampled_density_ratio, 8.0, 0.2);
+  EXPECT_EQ(one_t.getHeatTimeSelection().sampled_density_ratio, switched.sampled_density_ratio);
+  ASSERT_EQ(a.heat_time_scale.size(), a.size());
+  EXPECT_EQ(o.heat_time_scale.size(), 0);
+  // Two zeros, then band 1 of the dense sphere (3) and of the sparse one (3), all at 2.
+  const Eigen::VectorXd with_switch = smallestEigenvalues(a, 8), without = smallestEigenvalues(o, 8);
+  EXPECT_NEAR(with_switch(1), 0.0, 1e-9);
+  for (int i = 2; i < 8; ++i)
+    EXPECT_NEAR(with_switch(i), 2.0, 2.0 * 0.001) << i;
+  EXPECT_LT(without(2), 2.0 * (1.0 - 0.05)) << "premise: one t leaves the sparse sphere several percent low";
+
+  const std::vector<std::pair<std::string, Cloud::Ptr>> one_density = {
+      {"random sphere 1,000", positions(makeSphere(1000, Sampling::kRandom, 1))},
+      {"random sphere 20,000", positions(makeSphere(20000, Sampling::kRandom, 2))},
+      {"blue-noise sphere", positions(makeSphere(4000, Sampling::kBlueNoise, 1))},
+      {"noisy sphere", positions(makeNoisySphere(4000, 0.02))},
+      {"random torus", positions(makeTorus(10000, Sampling::kRandom, 1))},
+  };
+  for (const auto& [name, c] : one_density) {
+    PointLaplacian<pcl::PointXYZ> laplacian;
+    const LaplaceOperator op = defaultOperator(c, &laplacian);
+    EXPECT_LT(laplacian.getHeatTimeSelection().sampled_density_ratio, 1.5) << name;
+    EXPECT_FALSE(laplacian.getHeatTimeSelection().switched_to_local_heat_time) << name;
+    EXPECT_EQ(op.heat_time_scale.size(), 0) << name;
+  }
+}
+
 // A unit sphere whose upper hemisphere is 20 times denser than the lower one (3,150 points). With a
 // local heat time the operator keeps every exact identity, rho follows the density (1 above, 20
 // around the lower pole), and the first band comes out within 5 % of 2 although the sparse half
 // has only 150 points: raw lambda_1..3 measured 1.917-1.935 with the local t, 1.832-1.917 with one
-// global t (the default, which fails this bound).
+// global t (which fails this bound; since 2026-12-24 the default switches to the local t here).
 TEST(PointLaplacian, LocalHeatTimeFollowsADensityJump)
 {
   const Cloud::Ptr cloud = hemispheresOfTwoDensities(6000, 300);
-  PointLaplacian<pcl::PointXYZ> global_t, local_t;
-  HeatKernelOptions options;
+  PointLaplacian<pcl::PointXYZ> global_t, local_t, automatic;
+  HeatKernelOptions options, one_t;
   options.local_heat_time = true;
   local_t.setHeatKernelOptions(options);
+  one_t.local_heat_time_where_unresolved = false;
+  global_t.setHeatKernelOptions(one_t);
   const LaplaceOperator g = defaultOperator(cloud, &global_t), l = defaultOperator(cloud, &local_t);
-  EXPECT_EQ(g.heat_time_scale.size(), 0); // the default is one t
+  EXPECT_EQ(g.heat_time_scale.size(), 0); // one t, as asked
   ASSERT_EQ(l.heat_time_scale.size(), l.size());
+  // The default turns to the local heat time by itself here: the sampled density contrast is ~20.
+  const LaplaceOperator a = defaultOperator(cloud, &automatic);
+  EXPECT_TRUE(automatic.getHeatTimeSelection().switched_to_local_heat_time);
+  EXPECT_GT(automatic.getHeatTimeSelection().sampled_density_ratio, 15.0);
+  EXPECT_TRUE(a.heat_time_scale == l.heat_time_scale);
+  EXPECT_EQ(a.parameters.t, l.parameters.t);
   std::vector<double> upper, lower;
   for (Eigen::Index i = 0; i < l.size(); ++i) {
     // Away from the equator by more than the 64 nearest points reach (0.9 on the sparse side).

@@ -2406,15 +2406,17 @@ printLocalHeatTime(const Eigen::VectorXd& heat_time_scale, const HeatTimeSelecti
   pcl::console::print_info(" to ");
   pcl::console::print_value("%.3g", heat_time_scale.maxCoeff());
   if (selection.switched_to_local_heat_time)
-    pcl::console::print_info(" (chosen automatically: one t left %.1f %% of the sampled points unresolved, a part "
-                             "sampled far more coarsely than the rest)",
-                             100.0 * selection.one_t_unresolved_share);
+    pcl::console::print_info(" (chosen automatically: a part sampled far more coarsely than the rest, the "
+                             "coarsest 1 %% of the sampled points at %.3g x the median cell area; one t left "
+                             "%.1f %% of them unresolved)",
+                             selection.sampled_density_ratio, 100.0 * selection.one_t_unresolved_share);
   pcl::console::print_info("\n");
 }
 
 /** \brief "heat time candidates (...): f error second-moment, ..." and a newline: every t / h^2 the
  *  automatic rule measured (ladder, refinement and aliasing steps, in that order) with the 90th
- *  percentile of its moment error and its median second-moment error; nothing for the other rules. */
+ *  percentile of its moment error and its median second-moment error; then a line with the
+ *  sampled density contrast (HeatTimeSelection::sampled_density_ratio). Nothing for the other rules. */
 inline void
 printHeatTimeCandidates(const HeatTimeSelection& selection)
 {
@@ -2425,7 +2427,9 @@ printHeatTimeCandidates(const HeatTimeSelection& selection)
   for (std::size_t k = 0; k < selection.factors.size(); ++k)
     pcl::console::print_info("%s %.3g: %.3g, %+.2f %%", k == 0 ? "" : ";", selection.factors[k],
                              selection.moment_error[k], 100.0 * selection.trace_error[k]);
-  pcl::console::print_info("\n");
+  pcl::console::print_info("\nsampled density contrast %.3g (local mean cell area, coarsest 1 %% of the sampled "
+                           "points over the median; from %.3g on, t follows the local density)\n",
+                           selection.sampled_density_ratio, kSampledDensityRatio);
 }
 
 /** \brief "heat time raised for directional aliasing: ..." and a newline, if the automatic rule

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -98,17 +99,20 @@ struct HeatKernelOptions
   /// second-order terms where rho != 1. Explicit and paper rules
   /// always use one t.
   bool local_heat_time = false;
-  /// Automatic rule with local_heat_time off: when one t leaves more than kUnresolvedShare of the
-  /// samples unresolved (HeatTimeSelection::unresolved_share) and the cloud holds a part sampled
-  /// far more coarsely than the rest (coarsePartDensityRatio() at least kCoarsePartDensityRatio:
-  /// a small object scanned from afar beside a near one), the selection is made again with the
-  /// local heat time, and HeatTimeSelection records the switch. Clouds of one density never switch
-  /// (noisy or strongly curved ones can leave samples unresolved, but their density ratio is
-  /// about 1). Measured: a 500-point unit sphere
-  /// beside an 8,000-point one, lambda_1 of the sparse sphere 0.73 with one t, 2.00 with the
-  /// switch (docs/OPERATOR.md, "Local heat time"). Set false to keep one t whatever the cloud.
+  /// Automatic rule with local_heat_time off: the selection is made again with the local heat
+  /// time, and HeatTimeSelection records the switch, where the cloud holds a part sampled far more
+  /// coarsely than the rest (a small object scanned from afar beside a near one, a density that
+  /// falls with the distance to the scanner): either its density contrast at the samples
+  /// (HeatTimeSelection::sampled_density_ratio) is at least kSampledDensityRatio, or one t leaves
+  /// more than kUnresolvedShare of the samples unresolved (HeatTimeSelection::unresolved_share)
+  /// and coarsePartDensityRatio() over every point is at least kCoarsePartDensityRatio. Clouds of
+  /// one density never switch (noisy or strongly curved ones can leave samples unresolved, but
+  /// their density ratio is about 1). Measured: a 500-point unit sphere beside an 8,000-point one,
+  /// lambda_1 of the sparse sphere 0.73 with one t, 2.00 with the switch; a 1,000-point one beside
+  /// an 8,000-point one (no sample unresolved) -18 % with one t, -0.05 % with the switch
+  /// (docs/OPERATOR.md, "Local heat time"). Set false to keep one t whatever the cloud.
   /// Acted on by PointLaplacian (and so ManifoldHarmonics and the tools); a direct caller of
-  /// selectHeatKernelParameters() gets HeatTimeSelection::unresolved_share and decides itself.
+  /// selectHeatKernelParameters() gets both measures and decides itself.
   bool local_heat_time_where_unresolved = true;
   /// Automatic rule: after the moment test, raise t by sqrt(2) while the median error of the
   /// kernel's tangent second moment (HeatTimeSelection::trace_error) is a deficit that shrinks by
@@ -149,8 +153,17 @@ struct HeatTimeSelection
   /// where coarsePartDensityRatio() is at least kCoarsePartDensityRatio, PointLaplacian turns to
   /// a local heat time (HeatKernelOptions::local_heat_time_where_unresolved).
   double unresolved_share = 0.0;
-  /// Whether PointLaplacian turned to a local heat time because of unresolved_share; the other
-  /// fields then describe the selection with the local heat time, and this the one t's share.
+  /// The cloud's density contrast measured at the samples: 99th percentile over the median of
+  /// the local mean cell area (the local_heat_time_neighbours nearest coupled points, as
+  /// estimateLocalHeatTimeScale() defines rho for every point). 1.1-1.3 on clouds of one density
+  /// (random, blue-noise and Fibonacci spheres, tori, noisy spheres measured); 3 on the paper's
+  /// 3:1 non-uniform sphere; 8 for an 8,000- and a 1,000-point sphere side by side. From
+  /// kSampledDensityRatio up, PointLaplacian turns to a local heat time. NaN if no sample had a
+  /// neighbour. Independent of t, so the same with a local heat time.
+  double sampled_density_ratio = std::numeric_limits<double>::quiet_NaN();
+  /// Whether PointLaplacian turned to a local heat time (because of sampled_density_ratio or of
+  /// unresolved_share); the other fields then describe the selection with the local heat time,
+  /// and this the one t's share.
   bool switched_to_local_heat_time = false;
   double one_t_unresolved_share = 0.0;
   /// Per entry of `factors`: median over the samples of the signed relative error of the kernel's
@@ -192,6 +205,14 @@ constexpr double kUnresolvedMomentError = 0.25;
  *  time is taken not to fit the cloud: 1 % (20 of the 2,000 samples), far above the 0 measured on
  *  clouds of one density, and below the 5.9 % of a 500-point object beside an 8,000-point one. */
 constexpr double kUnresolvedShare = 0.01;
+/** \brief HeatTimeSelection::sampled_density_ratio from which PointLaplacian turns to a local heat
+ *  time on that evidence alone: 4. Measured 2026-12-24 (docs/OPERATOR.md, "Local heat time"): clouds
+ *  of one density 1.08-1.32 (27 clouds, random ones from 300 points up); where the ratio is 4 or
+ *  more one t was 0.5-18 % off in band 1 and the local t 0.03-0.3 % (two Fibonacci spheres 8x apart
+ *  in density: -18.1 % against -0.05 %; a 20x density gradient -6.4 % against -0.3 %; spheres of
+ *  radius 0.5 and 1.5 at the same point count -7.3 % against -0.02 %); below 4 the gain was at most
+ *  0.3 points at up to 20 % more nonzeros (the paper's 3:1 non-uniform sphere: -0.27 % against -0.18 %). */
+constexpr double kSampledDensityRatio = 4.0;
 /** \brief 99th percentile over the median of the local heat-time factors rho_i
  *  (estimateLocalHeatTimeScale): how much coarser, in cell area, the coarsest percent of the cloud
  *  is sampled than its typical part. 1 on a cloud of one density; 16 for a 500-point sphere

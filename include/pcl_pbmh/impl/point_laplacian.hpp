@@ -159,15 +159,18 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
                 : Eigen::VectorXd();
     selectHeatKernelParameters(points, normals, sheet_noise, areas, heat_time_scale, h, max_radius, options_,
                                parameters, &selection_);
+    const bool coarse_part_sampled = selection_.sampled_density_ratio >= kSampledDensityRatio;
     if (type_ == OperatorType::kPbmhb && options_.rule == ParameterRule::kAutomatic && !local_t &&
-        options_.local_heat_time_where_unresolved && selection_.unresolved_share > kUnresolvedShare) {
+        options_.local_heat_time_where_unresolved &&
+        (coarse_part_sampled || selection_.unresolved_share > kUnresolvedShare)) {
       // One t may not fit the cloud (see HeatKernelOptions::local_heat_time_where_unresolved):
-      // switch where the cloud really holds a part sampled far more coarsely, i.e. where the local
-      // density varies by kCoarsePartDensityRatio or more; noise or curvature on the kernel's
-      // scale also leave samples unresolved, and a local t, about 1 everywhere there, is no cure.
+      // switch where the cloud really holds a part sampled far more coarsely: a density contrast
+      // of kSampledDensityRatio at the samples, or of kCoarsePartDensityRatio over every point
+      // where one t also leaves samples unresolved (noise or curvature on the kernel's scale
+      // leave samples unresolved too, and a local t, about 1 everywhere there, is no cure).
       Eigen::VectorXd rho =
           estimateLocalHeatTimeScale(points, areas, h, options_.local_heat_time_neighbours, threads_);
-      if (coarsePartDensityRatio(rho) >= kCoarsePartDensityRatio) {
+      if (coarse_part_sampled || coarsePartDensityRatio(rho) >= kCoarsePartDensityRatio) {
         const double one_t_share = selection_.unresolved_share;
         heat_time_scale = std::move(rho);
         selectHeatKernelParameters(points, normals, sheet_noise, areas, heat_time_scale, h, max_radius, options_,
