@@ -382,8 +382,8 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     collect(*std::max_element(factors.begin(), factors.end()));
     // Local mean cell area at the samples over h^2, as estimateLocalHeatTimeScale() defines it
     // for every point (the K nearest, ties at the K-th included, summed in sorted order), here
-    // over the coupled neighbours already collected (fewer than K where the sampling is sparser
-    // than ~10 h^2 per point: then all of them): 99th percentile over the median.
+    // over the coupled neighbours already collected (fewer than K where the cells are larger than
+    // ~10 h^2: then all of them, a mean over the reach): 99th percentile over the median.
     double sampled_density_ratio = std::numeric_limits<double>::quiet_NaN();
     {
       const std::size_t k = static_cast<std::size_t>(std::max(1, options.local_heat_time_neighbours));
@@ -409,7 +409,9 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
         double sum = 0.0;
         for (const double a : chosen)
           sum += a;
-        rho.push_back(sum / static_cast<double>(chosen.size()) / h2);
+        const double r = sum / static_cast<double>(chosen.size()) / h2;
+        if (std::isfinite(r) && r > 0.0) // a direct caller's NaN or zero areas do not count
+          rho.push_back(r);
       }
       if (!rho.empty())
         sampled_density_ratio = percentile(rho, 0.99) / percentile(rho, 0.5);

@@ -477,9 +477,11 @@ TEST(PointLaplacian, AliasingStepsReachBeyondTheLadderAndSayWhenTheyStopShort)
   EXPECT_TRUE(raised.converged);
   EXPECT_DOUBLE_EQ(r.parameters.t, raised.chosen_factor * r.parameters.spacing * r.parameters.spacing);
   ASSERT_EQ(raised.trace_error.size(), raised.factors.size());
-  for (std::size_t k = 0; k < raised.factors.size(); ++k)
-    if (raised.factors[k] == raised.chosen_factor)
+  for (std::size_t k = 0; k < raised.factors.size(); ++k) {
+    if (raised.factors[k] == raised.chosen_factor) {
       EXPECT_GT(raised.trace_error[k], -0.01);
+    }
+  }
 
   HeatTimeSelection coarse;
   operatorWithInputNormals(scanLineSphere(12, 60.0), HeatKernelOptions(), coarse);
@@ -689,8 +691,8 @@ TEST(PointLaplacian, LocalHeatTimeScaleIsExactOrderAndScaleInvariant)
 // Fibonacci points, 10 apart. One t fits the dense sphere (t = h^2 of the median spacing) and
 // leaves the sparse one unresolved: 6 % of the samples, past the 90th percentile the moment test
 // reads, so it passed, and the sparse sphere's first band came out 0.73 instead of 2 (measured
-// with the tools). The automatic rule now turns to the local heat time there; a cloud of one
-// density does not (share 0, or, noisy, a density ratio of about 1).
+// with the tools). The automatic rule now turns to the local heat time there (density contrast
+// 16); a cloud of one density does not, even where noise leaves most samples unresolved.
 TEST(PointLaplacian, AnUnresolvedPartTurnsTheRuleToALocalHeatTime)
 {
   const Cloud::Ptr dense = positions(makeSphere(8000, Sampling::kFibonacci));
@@ -720,13 +722,14 @@ TEST(PointLaplacian, AnUnresolvedPartTurnsTheRuleToALocalHeatTime)
   EXPECT_LT(without(2), 1.0);
 
   EXPECT_NEAR(coarsePartDensityRatio(a.heat_time_scale), 16.0, 0.5); // 8,000 / 500 points per sphere
+  EXPECT_NEAR(switched.sampled_density_ratio, 16.0, 0.5);             // the same at the samples
 
   PointLaplacian<pcl::PointXYZ> random;
   defaultOperator(positions(makeSphere(4000, Sampling::kRandom, 1)), &random);
   EXPECT_EQ(random.getHeatTimeSelection().unresolved_share, 0.0);
   EXPECT_FALSE(random.getHeatTimeSelection().switched_to_local_heat_time);
   // Noise of 5 % of the radius leaves most samples unresolved too, but the cloud has one density
-  // (coarsePartDensityRatio ~1.3): a local t, about 1 everywhere, is no cure, and none is taken.
+  // (density contrast ~1.1): a local t, about 1 everywhere, is no cure, and none is taken.
   PointLaplacian<pcl::PointXYZ> noisy;
   const LaplaceOperator n = defaultOperator(positions(makeNoisySphere(4000, 0.05)), &noisy);
   EXPECT_GT(noisy.getHeatTimeSelection().unresolved_share, 0.5);
@@ -801,6 +804,7 @@ TEST(PointLaplacian, LocalHeatTimeFollowsADensityJump)
   const LaplaceOperator a = defaultOperator(cloud, &automatic);
   EXPECT_TRUE(automatic.getHeatTimeSelection().switched_to_local_heat_time);
   EXPECT_GT(automatic.getHeatTimeSelection().sampled_density_ratio, 15.0);
+  ASSERT_EQ(a.heat_time_scale.size(), l.heat_time_scale.size());
   EXPECT_TRUE(a.heat_time_scale == l.heat_time_scale);
   EXPECT_EQ(a.parameters.t, l.parameters.t);
   std::vector<double> upper, lower;

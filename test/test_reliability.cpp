@@ -339,8 +339,9 @@ TEST(Reliability, DisconnectedComponentsOtherLayout)
 }
 
 // Very different densities in one cloud: one sphere, 20x denser on its upper half (150 points on
-// the lower one). One component either way. With the default (one global heat time) the first band
-// comes out 6-12 % low (1.764-1.889 measured) and the automatic rule says it could not resolve the
+// the lower one). One component either way. With one global heat time (asked for: since
+// 2026-12-24 the default turns to the local one here, density contrast ~20) the first band comes
+// out 6-12 % low (1.764-1.889 measured) and the automatic rule says it could not resolve the
 // cloud (HeatTimeSelection::converged = false, a warning). With the local heat time
 // (HeatKernelOptions::local_heat_time) the band is within 10 % of 2 (1.843-1.929 measured).
 TEST(Reliability, VeryDifferentDensitiesOnOneSurface)
@@ -348,6 +349,9 @@ TEST(Reliability, VeryDifferentDensitiesOnOneSurface)
   const Cloud::Ptr cloud = hemispheresOfTwoDensities(6000, 300);
   HarmonicBasis basis;
   auto global_t = harmonicsObject(cloud, 4);
+  HeatKernelOptions one_t;
+  one_t.local_heat_time_where_unresolved = false;
+  global_t->getLaplacian().setHeatKernelOptions(one_t);
   testing::internal::CaptureStderr();
   ASSERT_TRUE(global_t->compute(basis)) << global_t->getLastError();
   testing::internal::GetCapturedStderr();
@@ -367,9 +371,9 @@ TEST(Reliability, VeryDifferentDensitiesOnOneSurface)
 }
 
 // Three components whose spacings differ 3.5x: one global heat time cannot resolve the coarsest
-// one (the automatic rule said so: HeatTimeSelection::converged = false). Since one t left a
-// fifth of the samples unresolved, the rule turns to the local heat time, which passes; the
-// basis reports the operator's component count and each sphere's first bands.
+// one (the automatic rule said so: HeatTimeSelection::converged = false). The density contrast
+// turns the rule to the local heat time, which
+// passes; the basis reports the operator's component count and each sphere's first bands.
 TEST(Reliability, VeryDifferentDensitiesAcrossComponentsAreFlagged)
 {
   Cloud::Ptr cloud(new Cloud);
@@ -386,7 +390,7 @@ TEST(Reliability, VeryDifferentDensitiesAcrossComponentsAreFlagged)
   testing::internal::GetCapturedStderr();
   const HeatTimeSelection& selection = mh->getLaplacian().getHeatTimeSelection();
   EXPECT_TRUE(selection.switched_to_local_heat_time);
-  EXPECT_GT(selection.one_t_unresolved_share, kUnresolvedShare);
+  EXPECT_GE(selection.sampled_density_ratio, kSampledDensityRatio);
   EXPECT_TRUE(selection.converged);
   EXPECT_EQ(basis.component_count, 3);
   EXPECT_EQ(basis.component_count, countConnectedComponents(mh->getOperator()->stiffness));

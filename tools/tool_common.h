@@ -2406,10 +2406,11 @@ printLocalHeatTime(const Eigen::VectorXd& heat_time_scale, const HeatTimeSelecti
   pcl::console::print_info(" to ");
   pcl::console::print_value("%.3g", heat_time_scale.maxCoeff());
   if (selection.switched_to_local_heat_time)
-    pcl::console::print_info(" (chosen automatically: a part sampled far more coarsely than the rest, the "
-                             "coarsest 1 %% of the sampled points at %.3g x the median cell area; one t left "
-                             "%.1f %% of them unresolved)",
-                             selection.sampled_density_ratio, 100.0 * selection.one_t_unresolved_share);
+    pcl::console::print_info(" (chosen automatically: a part sampled far more coarsely than the rest, density "
+                             "contrast %.3g at the sampled points, from %.3g on; one t left %.1f %% of the sampled "
+                             "points unresolved)",
+                             selection.sampled_density_ratio, kSampledDensityRatio,
+                             100.0 * selection.one_t_unresolved_share);
   pcl::console::print_info("\n");
 }
 
@@ -2428,8 +2429,8 @@ printHeatTimeCandidates(const HeatTimeSelection& selection)
     pcl::console::print_info("%s %.3g: %.3g, %+.2f %%", k == 0 ? "" : ";", selection.factors[k],
                              selection.moment_error[k], 100.0 * selection.trace_error[k]);
   pcl::console::print_info("\nsampled density contrast %.3g (local mean cell area, coarsest 1 %% of the sampled "
-                           "points over the median; from %.3g on, t follows the local density)\n",
-                           selection.sampled_density_ratio, kSampledDensityRatio);
+                           "points over the median)\n",
+                           selection.sampled_density_ratio);
 }
 
 /** \brief "heat time raised for directional aliasing: ..." and a newline, if the automatic rule

@@ -102,17 +102,16 @@ struct HeatKernelOptions
   /// Automatic rule with local_heat_time off: the selection is made again with the local heat
   /// time, and HeatTimeSelection records the switch, where the cloud holds a part sampled far more
   /// coarsely than the rest (a small object scanned from afar beside a near one, a density that
-  /// falls with the distance to the scanner): either its density contrast at the samples
-  /// (HeatTimeSelection::sampled_density_ratio) is at least kSampledDensityRatio, or one t leaves
-  /// more than kUnresolvedShare of the samples unresolved (HeatTimeSelection::unresolved_share)
-  /// and coarsePartDensityRatio() over every point is at least kCoarsePartDensityRatio. Clouds of
-  /// one density never switch (noisy or strongly curved ones can leave samples unresolved, but
-  /// their density ratio is about 1). Measured: a 500-point unit sphere beside an 8,000-point one,
-  /// lambda_1 of the sparse sphere 0.73 with one t, 2.00 with the switch; a 1,000-point one beside
-  /// an 8,000-point one (no sample unresolved) -18 % with one t, -0.05 % with the switch
-  /// (docs/OPERATOR.md, "Local heat time"). Set false to keep one t whatever the cloud.
-  /// Acted on by PointLaplacian (and so ManifoldHarmonics and the tools); a direct caller of
-  /// selectHeatKernelParameters() gets both measures and decides itself.
+  /// falls with the distance to the scanner): where its density contrast at the samples
+  /// (HeatTimeSelection::sampled_density_ratio) is at least kSampledDensityRatio. Clouds of one
+  /// density (1.00-1.32 measured, noisy and strongly curved ones included) never switch.
+  /// Measured: a 500-point unit sphere beside an 8,000-point one, lambda_1 of the sparse sphere
+  /// 0.73 with one t, 2.00 with the switch; a 1,000-point one beside an 8,000-point one -18 % with
+  /// one t (-9 % raw), -0.05 % with the switch (docs/OPERATOR.md, "Local heat time"). Until
+  /// 2026-12-24 the evidence was a share of unresolved samples (the name of this option comes
+  /// from then), which missed the second case. Set false to keep one t whatever the cloud. Acted
+  /// on by PointLaplacian (and so ManifoldHarmonics and the tools); a direct caller of
+  /// selectHeatKernelParameters() gets the measure and decides itself.
   bool local_heat_time_where_unresolved = true;
   /// Automatic rule: after the moment test, raise t by sqrt(2) while the median error of the
   /// kernel's tangent second moment (HeatTimeSelection::trace_error) is a deficit that shrinks by
@@ -149,21 +148,24 @@ struct HeatTimeSelection
   /// Share of the samples (those that vote) whose moment error at chosen_factor exceeds
   /// kUnresolvedMomentError: points the chosen t does not resolve at all, which the 90th
   /// percentile lets through when they are fewer than a tenth of the cloud (a sparse object beside
-  /// a dense one; noise or curvature on the kernel's scale raise it too). Above kUnresolvedShare,
-  /// where coarsePartDensityRatio() is at least kCoarsePartDensityRatio, PointLaplacian turns to
-  /// a local heat time (HeatKernelOptions::local_heat_time_where_unresolved).
+  /// a dense one; noise or curvature on the kernel's scale raise it too). Reported (the tools print
+  /// it where the rule switched); from 2026-12-20 to 2026-12-24 above 1 % it was the evidence for
+  /// the switch to a local heat time, which is now sampled_density_ratio (docs/OPERATOR.md).
   double unresolved_share = 0.0;
   /// The cloud's density contrast measured at the samples: 99th percentile over the median of
-  /// the local mean cell area (the local_heat_time_neighbours nearest coupled points, as
-  /// estimateLocalHeatTimeScale() defines rho for every point). 1.1-1.3 on clouds of one density
-  /// (random, blue-noise and Fibonacci spheres, tori, noisy spheres measured); 3 on the paper's
-  /// 3:1 non-uniform sphere; 8 for an 8,000- and a 1,000-point sphere side by side. From
-  /// kSampledDensityRatio up, PointLaplacian turns to a local heat time. NaN if no sample had a
-  /// neighbour. Independent of t, so the same with a local heat time.
+  /// the local mean cell area over h^2, the mean over the local_heat_time_neighbours nearest
+  /// coupled points (ties included) among those the rule collects, out to 7 sqrt(4 h^2): the
+  /// same value as estimateLocalHeatTimeScale()'s rho where the cells are below ~10 h^2 and no
+  /// other sheet is near, the mean over that radius where they are larger. 1.00-1.32 on clouds
+  /// of one density (27 measured: random, blue-noise and Fibonacci spheres, tori, noisy spheres);
+  /// 3 on the paper's 3:1 non-uniform sphere; 8 for an 8,000- and a 1,000-point sphere side by
+  /// side. From kSampledDensityRatio up, PointLaplacian turns to a local heat time; after that
+  /// switch this is still the one-t selection's value, the one the decision used. NaN if no
+  /// sample had a neighbour with a positive finite area.
   double sampled_density_ratio = std::numeric_limits<double>::quiet_NaN();
-  /// Whether PointLaplacian turned to a local heat time (because of sampled_density_ratio or of
-  /// unresolved_share); the other fields then describe the selection with the local heat time,
-  /// and this the one t's share.
+  /// Whether PointLaplacian turned to a local heat time (sampled_density_ratio); the other fields
+  /// then describe the selection with the local heat time, except sampled_density_ratio and this
+  /// one-t unresolved share.
   bool switched_to_local_heat_time = false;
   double one_t_unresolved_share = 0.0;
   /// Per entry of `factors`: median over the samples of the signed relative error of the kernel's
@@ -201,30 +203,23 @@ constexpr double kLargestAliasingFactor = 8.0;
  *  0.0003-0.18); the 500-point sphere beside an 8,000-point one, whose eigenvalues
  *  then came out 63 % low, measured 0.3-0.4 on every sample. */
 constexpr double kUnresolvedMomentError = 0.25;
-/** \brief Share of unresolved samples (HeatTimeSelection::unresolved_share) above which one heat
- *  time is taken not to fit the cloud: 1 % (20 of the 2,000 samples), far above the 0 measured on
- *  clouds of one density, and below the 5.9 % of a 500-point object beside an 8,000-point one. */
-constexpr double kUnresolvedShare = 0.01;
 /** \brief HeatTimeSelection::sampled_density_ratio from which PointLaplacian turns to a local heat
- *  time on that evidence alone: 4. Measured 2026-12-24 (docs/OPERATOR.md, "Local heat time"): clouds
- *  of one density 1.08-1.32 (27 clouds, random ones from 300 points up); where the ratio is 4 or
- *  more one t was 0.5-18 % off in band 1 and the local t 0.03-0.3 % (two Fibonacci spheres 8x apart
- *  in density: -18.1 % against -0.05 %; a 20x density gradient -6.4 % against -0.3 %; spheres of
- *  radius 0.5 and 1.5 at the same point count -7.3 % against -0.02 %); below 4 the gain was at most
- *  0.3 points at up to 20 % more nonzeros (the paper's 3:1 non-uniform sphere: -0.27 % against -0.18 %). */
+ *  time: 4. Measured 2026-12-24 (docs/OPERATOR.md, "Local heat time"; band-1 errors of the
+ *  reported eigenvalues): clouds of one density 1.00-1.32 (27 clouds, random ones from 300 points
+ *  up, where the local t is worse); from 4 up one t was 0.5-18 % off and the local t within
+ *  0.02-0.3 % on the sweep's clouds (two Fibonacci spheres 8x apart in density: -18.1 % against
+ *  -0.05 %; a 20x density gradient -6.4 % against -0.3 %; spheres of radius 0.5 and 1.5 at the
+ *  same point count -7.3 % against -0.02 %), but 4.2 % against 3.1 % on a 20:1 hemisphere jump
+ *  whose sparse half has only 150 points; below 4 the gain was at most 0.4 points at up to 20 %
+ *  more nonzeros (the paper's 3:1 non-uniform sphere: -0.27 % against -0.18 %). */
 constexpr double kSampledDensityRatio = 4.0;
 /** \brief 99th percentile over the median of the local heat-time factors rho_i
  *  (estimateLocalHeatTimeScale): how much coarser, in cell area, the coarsest percent of the cloud
- *  is sampled than its typical part. 1 on a cloud of one density; 16 for a 500-point sphere
- *  beside an 8,000-point one of the same size. NaN for an empty input. */
+ *  is sampled than its typical part, over every point (HeatTimeSelection::sampled_density_ratio is
+ *  the same measure at the automatic rule's samples). 1 on a cloud of one density; 16 for a
+ *  500-point sphere beside an 8,000-point one of the same size. NaN for an empty input. */
 double
 coarsePartDensityRatio(const Eigen::VectorXd& heat_time_scale);
-/** \brief coarsePartDensityRatio() from which unresolved samples are taken to come from a part
- *  sampled more coarsely (PointLaplacian's switch to a local heat time): 2, two rungs of the
- *  automatic rule's ladder (sqrt 2 apart in t). Unresolved samples of a cloud of one density come
- *  from noise or curvature (noisy spheres measured 1.2-1.3, a thin random torus 1.4), which a
- *  local t does not cure. */
-constexpr double kCoarsePartDensityRatio = 2.0;
 
 /** \brief Sampling spacing h = sqrt(median cell area) (robust to a few huge or tiny cells). */
 double

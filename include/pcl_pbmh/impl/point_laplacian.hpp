@@ -159,25 +159,18 @@ PointLaplacian<PointInT, PointNT>::compute(LaplaceOperator& op)
                 : Eigen::VectorXd();
     selectHeatKernelParameters(points, normals, sheet_noise, areas, heat_time_scale, h, max_radius, options_,
                                parameters, &selection_);
-    const bool coarse_part_sampled = selection_.sampled_density_ratio >= kSampledDensityRatio;
     if (type_ == OperatorType::kPbmhb && options_.rule == ParameterRule::kAutomatic && !local_t &&
-        options_.local_heat_time_where_unresolved &&
-        (coarse_part_sampled || selection_.unresolved_share > kUnresolvedShare)) {
-      // One t may not fit the cloud (see HeatKernelOptions::local_heat_time_where_unresolved):
-      // switch where the cloud really holds a part sampled far more coarsely: a density contrast
-      // of kSampledDensityRatio at the samples, or of kCoarsePartDensityRatio over every point
-      // where one t also leaves samples unresolved (noise or curvature on the kernel's scale
-      // leave samples unresolved too, and a local t, about 1 everywhere there, is no cure).
-      Eigen::VectorXd rho =
-          estimateLocalHeatTimeScale(points, areas, h, options_.local_heat_time_neighbours, threads_);
-      if (coarse_part_sampled || coarsePartDensityRatio(rho) >= kCoarsePartDensityRatio) {
-        const double one_t_share = selection_.unresolved_share;
-        heat_time_scale = std::move(rho);
-        selectHeatKernelParameters(points, normals, sheet_noise, areas, heat_time_scale, h, max_radius, options_,
-                                   parameters, &selection_);
-        selection_.switched_to_local_heat_time = true;
-        selection_.one_t_unresolved_share = one_t_share;
-      }
+        options_.local_heat_time_where_unresolved && selection_.sampled_density_ratio >= kSampledDensityRatio) {
+      // One t does not fit a cloud that holds a part sampled far more coarsely than the rest (see
+      // HeatKernelOptions::local_heat_time_where_unresolved): the selection again, with the local t.
+      const double one_t_share = selection_.unresolved_share;
+      const double one_t_ratio = selection_.sampled_density_ratio;
+      heat_time_scale = estimateLocalHeatTimeScale(points, areas, h, options_.local_heat_time_neighbours, threads_);
+      selectHeatKernelParameters(points, normals, sheet_noise, areas, heat_time_scale, h, max_radius, options_,
+                                 parameters, &selection_);
+      selection_.switched_to_local_heat_time = true;
+      selection_.one_t_unresolved_share = one_t_share;
+      selection_.sampled_density_ratio = one_t_ratio; // the value the decision used
     }
     if (!(parameters.t > 0.0) || !(parameters.delta > 0.0) || !std::isfinite(parameters.t) ||
         !std::isfinite(parameters.delta))
