@@ -58,6 +58,27 @@ median(std::vector<double> v)
   return m;
 }
 
+/// Mean area of the k nearest entries of `near` ((squared distance, area) pairs, reordered here),
+/// every entry tied with the k-th included, summed in ascending order: the same value whatever
+/// the order of `near` (rho_i of estimateLocalHeatTimeScale, times h^2). `near` must not be
+/// empty; `chosen` is scratch space.
+double
+meanAreaOfNearest(std::vector<std::pair<double, double>>& near, std::size_t k, std::vector<double>& chosen)
+{
+  const std::size_t kk = std::min(near.size(), std::max<std::size_t>(k, 1));
+  std::nth_element(near.begin(), near.begin() + (kk - 1), near.end());
+  const double limit = near[kk - 1].first;
+  chosen.clear();
+  for (const auto& q : near)
+    if (q.first <= limit)
+      chosen.push_back(q.second);
+  std::sort(chosen.begin(), chosen.end());
+  double sum = 0.0;
+  for (const double a : chosen)
+    sum += a;
+  return sum / static_cast<double>(chosen.size());
+}
+
 /// The q-quantile (0..1) by nearest rank.
 double
 percentile(std::vector<double> v, double q)
@@ -162,18 +183,7 @@ estimateLocalHeatTimeScale(const Eigen::Matrix3Xd& points, const Eigen::VectorXd
         near.emplace_back((points.col(j) - points.col(i)).squaredNorm(), areas(j));
       if (near.empty())
         near.emplace_back(0.0, areas(i));
-      const std::size_t kk = std::min(near.size(), static_cast<std::size_t>(k));
-      std::nth_element(near.begin(), near.begin() + (kk - 1), near.end());
-      const double limit = near[kk - 1].first;
-      chosen.clear();
-      for (const auto& q : near)
-        if (q.first <= limit)
-          chosen.push_back(q.second);
-      std::sort(chosen.begin(), chosen.end());
-      double sum = 0.0;
-      for (const double a : chosen)
-        sum += a;
-      scale(i) = sum / static_cast<double>(chosen.size()) / h2;
+      scale(i) = meanAreaOfNearest(near, static_cast<std::size_t>(k), chosen) / h2;
     }
   }
   return scale;
@@ -398,18 +408,7 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
         near.clear();
         for (std::size_t q = near_begin[s]; q < near_begin[s] + static_cast<std::size_t>(pairs); ++q)
           near.emplace_back(all_d2[q], all_area[q]);
-        const std::size_t kk = std::min(near.size(), k);
-        std::nth_element(near.begin(), near.begin() + (kk - 1), near.end());
-        const double limit = near[kk - 1].first;
-        chosen.clear();
-        for (const auto& q : near)
-          if (q.first <= limit)
-            chosen.push_back(q.second);
-        std::sort(chosen.begin(), chosen.end());
-        double sum = 0.0;
-        for (const double a : chosen)
-          sum += a;
-        const double r = sum / static_cast<double>(chosen.size()) / h2;
+        const double r = meanAreaOfNearest(near, k, chosen) / h2;
         if (std::isfinite(r) && r > 0.0) // a direct caller's NaN or zero areas do not count
           rho.push_back(r);
       }

@@ -687,6 +687,31 @@ TEST(PointLaplacian, LocalHeatTimeScaleIsExactOrderAndScaleInvariant)
   EXPECT_THROW(estimateLocalHeatTimeScale(points, areas, 0.0), std::invalid_argument);
 }
 
+namespace {
+
+// Unit spheres of 8,000 and `sparse_points` Fibonacci points, the sparse one `offset` along x.
+Cloud::Ptr
+denseAndSparseSphere(std::size_t sparse_points, float offset)
+{
+  const Cloud::Ptr dense = positions(makeSphere(8000, Sampling::kFibonacci));
+  const Cloud::Ptr sparse = positions(makeSphere(sparse_points, Sampling::kFibonacci));
+  Cloud::Ptr cloud(new Cloud(*dense));
+  for (const auto& p : sparse->points)
+    cloud->push_back(pcl::PointXYZ(p.x + offset, p.y, p.z));
+  return cloud;
+}
+
+// The automatic rule kept to one heat time whatever the cloud.
+HeatKernelOptions
+oneHeatTime()
+{
+  HeatKernelOptions options;
+  options.local_heat_time_where_unresolved = false;
+  return options;
+}
+
+} // namespace
+
 // A small object sampled far more coarsely beside a dense one: unit spheres of 8,000 and 500
 // Fibonacci points, 10 apart. One t fits the dense sphere (t = h^2 of the median spacing) and
 // leaves the sparse one unresolved: 6 % of the samples, past the 90th percentile the moment test
@@ -695,15 +720,9 @@ TEST(PointLaplacian, LocalHeatTimeScaleIsExactOrderAndScaleInvariant)
 // 16); a cloud of one density does not, even where noise leaves most samples unresolved.
 TEST(PointLaplacian, AnUnresolvedPartTurnsTheRuleToALocalHeatTime)
 {
-  const Cloud::Ptr dense = positions(makeSphere(8000, Sampling::kFibonacci));
-  const Cloud::Ptr sparse = positions(makeSphere(500, Sampling::kFibonacci));
-  Cloud::Ptr cloud(new Cloud(*dense));
-  for (const auto& p : sparse->points)
-    cloud->push_back(pcl::PointXYZ(p.x + 10.0f, p.y, p.z));
+  const Cloud::Ptr cloud = denseAndSparseSphere(500, 10.0f);
   PointLaplacian<pcl::PointXYZ> automatic, one_t;
-  HeatKernelOptions keep_one_t;
-  keep_one_t.local_heat_time_where_unresolved = false;
-  one_t.setHeatKernelOptions(keep_one_t);
+  one_t.setHeatKernelOptions(oneHeatTime());
   const LaplaceOperator a = defaultOperator(cloud, &automatic), o = defaultOperator(cloud, &one_t);
   const HeatTimeSelection& switched = automatic.getHeatTimeSelection();
   EXPECT_TRUE(switched.switched_to_local_heat_time);
@@ -743,15 +762,9 @@ TEST(PointLaplacian, AnUnresolvedPartTurnsTheRuleToALocalHeatTime)
 // within 0.1 % (measured -0.05 % raw). Clouds of one density measure 1.0-1.32 and keep one t.
 TEST(PointLaplacian, ADensityContrastAloneTurnsTheRuleToALocalHeatTime)
 {
-  const Cloud::Ptr dense = positions(makeSphere(8000, Sampling::kFibonacci));
-  const Cloud::Ptr sparse = positions(makeSphere(1000, Sampling::kFibonacci));
-  Cloud::Ptr cloud(new Cloud(*dense));
-  for (const auto& p : sparse->points)
-    cloud->push_back(pcl::PointXYZ(p.x + 4.0f, p.y, p.z));
+  const Cloud::Ptr cloud = denseAndSparseSphere(1000, 4.0f);
   PointLaplacian<pcl::PointXYZ> automatic, one_t;
-  HeatKernelOptions keep_one_t;
-  keep_one_t.local_heat_time_where_unresolved = false;
-  one_t.setHeatKernelOptions(keep_one_t);
+  one_t.setHeatKernelOptions(oneHeatTime());
   const LaplaceOperator a = defaultOperator(cloud, &automatic), o = defaultOperator(cloud, &one_t);
   const HeatTimeSelection& switched = automatic.getHeatTimeSelection();
   EXPECT_TRUE(switched.switched_to_local_heat_time);
