@@ -495,24 +495,19 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
       }
       return result;
     };
-    std::vector<CandidateMoments> measured = measure(factors);
-    std::vector<double> moment_error(ladder), trace_error(ladder);
-    for (int k = 0; k < ladder; ++k) {
-      moment_error[k] = measured[k].error;
-      trace_error[k] = measured[k].trace_error;
-    }
+    std::vector<CandidateMoments> measured = measure(factors); // one per entry of `factors`
     // First candidate within tolerance; if none is, the one with the smallest error (on strongly
     // curved or noisy clouds the error can grow with t, so the widest kernel is not the safest).
     int chosen = 0;
     double smallest = std::numeric_limits<double>::infinity();
     bool converged = false;
     for (int k = 0; k < ladder; ++k) {
-      if (!converged && moment_error[k] <= options.moment_tolerance) {
+      if (!converged && measured[k].error <= options.moment_tolerance) {
         chosen = k;
         converged = true;
       }
-      if (!converged && moment_error[k] < smallest) {
-        smallest = moment_error[k];
+      if (!converged && measured[k].error < smallest) {
+        smallest = measured[k].error;
         chosen = k;
       }
     }
@@ -521,8 +516,6 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     auto record = [&](double f, const CandidateMoments& m) {
       factors.push_back(f);
       measured.push_back(m);
-      moment_error.push_back(m.error);
-      trace_error.push_back(m.trace_error);
     };
     // Between a failing rung and the first passing one, a smaller passing t is sought by regula
     // falsi on log(error) against log(t), until a step passes (the error falls as a power of t on
@@ -530,7 +523,7 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     // ladder's resolution, and a cloud whose error at 2.83 h^2 is just above the tolerance would
     // otherwise get 1.4x the nonzeros of one just below it.
     if (converged && chosen > 0 && options.refinement_steps > 0) {
-      double lo = factors[chosen - 1], lo_error = moment_error[chosen - 1];
+      double lo = factors[chosen - 1], lo_error = measured[chosen - 1].error;
       for (int step = 0; step < options.refinement_steps; ++step) {
         if (!(lo_error > options.moment_tolerance) || !(at_chosen.error > 0.0) || !std::isfinite(lo_error))
           break;
@@ -622,14 +615,18 @@ selectHeatKernelParameters(const Eigen::Matrix3Xd& points, const Eigen::Matrix3X
     parameters.delta = std::min(c, cut) * std::sqrt(parameters.t);
     if (selection) {
       selection->factors = factors;
-      selection->moment_error = moment_error;
+      selection->moment_error.clear();
+      selection->trace_error.clear();
+      for (const CandidateMoments& m : measured) {
+        selection->moment_error.push_back(m.error);
+        selection->trace_error.push_back(m.trace_error);
+      }
       selection->chosen_factor = chosen_factor;
       selection->chosen_error = chosen_error;
       selection->cutoff_factor = std::min(c, cut);
       selection->converged = converged;
       selection->unresolved_share = at_chosen.unresolved_share;
       selection->sampled_density_ratio = sampled_density_ratio;
-      selection->trace_error = trace_error;
       selection->aliasing_steps = aliasing_steps;
       selection->aliasing_unresolved = aliasing_unresolved;
     }
