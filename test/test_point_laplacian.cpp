@@ -768,7 +768,7 @@ TEST(PointLaplacian, ADensityContrastAloneTurnsTheRuleToALocalHeatTime)
   const LaplaceOperator a = defaultOperator(cloud, &automatic), o = defaultOperator(cloud, &one_t);
   const HeatTimeSelection& switched = automatic.getHeatTimeSelection();
   EXPECT_TRUE(switched.switched_to_local_heat_time);
-  EXPECT_EQ(switched.one_t_unresolved_share, 0.0); // the other evidence is absent
+  EXPECT_EQ(switched.one_t_unresolved_share, 0.0); // no sample unresolved: the former share rule would not have switched
   EXPECT_NEAR(switched.sampled_density_ratio, 8.0, 0.2);
   EXPECT_EQ(one_t.getHeatTimeSelection().sampled_density_ratio, switched.sampled_density_ratio);
   ASSERT_EQ(a.heat_time_scale.size(), a.size());
